@@ -1,0 +1,3 @@
+from cdpr_drake.cli import main
+
+raise SystemExit(main())
