@@ -137,7 +137,7 @@ def unstretched_lengths(robot: Robot, X_WP: RigidTransform, tensions) -> np.ndar
 
 
 def pretensioned_lengths(
-    robot: Robot, X_WP: RigidTransform, tau_min: float = 5.0
+    robot: Robot, X_WP: RigidTransform, tau_min: float = 1.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Unstretched lengths with every cable taut (τ ≥ tau_min) at X_WP.
 

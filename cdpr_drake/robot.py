@@ -124,7 +124,9 @@ def _array(value, shape, field: str) -> np.ndarray:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ConfigError(f"{field}: expected numbers of shape {shape}") from None
-    if len(shape) != a.ndim or any(s not in (None, n) for s, n in zip(shape, a.shape)):
+    if len(shape) != a.ndim or any(
+        s not in (None, n) for s, n in zip(shape, a.shape, strict=False)
+    ):
         want = "×".join("m" if s is None else str(s) for s in shape)
         got = "×".join(str(n) for n in a.shape) or "a scalar"
         raise ConfigError(f"{field}: expected shape {want}, got {got}")
