@@ -1,0 +1,198 @@
+"""The winches: commanded cable velocities in, unstretched cable lengths out.
+
+Paper Fig. 4, block "Winches". Each winch rolls its cable in or out at the
+commanded rate; the unstretched length l_i is what the cable law (DESIGN.md
+section 3) uses. Positive l̇ lengthens a cable (DESIGN.md section 2).
+"""
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from cdpr_drake.errors import ConfigError
+from cdpr_drake.robot import Robot
+
+
+class Winches(LeafSystem):
+    """m winches with a velocity limit, an acceleration limit and an optional
+    first-order velocity loop. Continuous.
+
+    Input port:
+      cable_velocity_command (m): commanded l̇_c, m/s, positive lengthens.
+    Output ports:
+      cable_length (m): unstretched cable lengths l, m.
+      cable_velocity (m): cable velocities l̇, m/s.
+
+    Model, with u = clip(l̇_c, ±v_max):
+
+      T > 0, state x = [l (m); l̇ (m)]:
+          dl/dt = l̇
+          dl̇/dt = clip((u − l̇) / T, ±a_max)
+      T = 0, state x = l (m):
+          dl/dt = u
+
+    With T = 0 the velocity is the command itself, so there is no state to
+    limit the acceleration of and a_max is ignored; cable_velocity is then u,
+    which is the one output with direct feedthrough from the input. With
+    T > 0 both outputs are state, so the winches break algebraic loops.
+
+    Parameters (defaults in WinchConfig, robot.py): max_velocity (m/s, 0.5),
+    max_acceleration (m/s², 5.0), time_constant T (s, 0.1). Either limit may
+    be math.inf. initial_lengths (m,) is the default l (zeros if None; set real
+    lengths with set_lengths or here before simulating, since the cable law
+    divides by l); the default l̇ is 0.
+    """
+
+    def __init__(
+        self,
+        num_cables: int,
+        max_velocity: float,
+        max_acceleration: float,
+        time_constant: float,
+        initial_lengths=None,
+    ):
+        super().__init__()
+        if isinstance(num_cables, bool) or not isinstance(num_cables, int | np.integer):
+            raise ConfigError(f"num_cables: expected an integer, got {num_cables!r}")
+        if num_cables < 1:
+            raise ConfigError(f"num_cables: expected at least 1, got {num_cables}")
+        m = int(num_cables)
+        self._v_max = _positive(max_velocity, "max_velocity")
+        self._a_max = _positive(max_acceleration, "max_acceleration")
+        if not _is_real(time_constant) or not math.isfinite(time_constant):
+            raise ConfigError(
+                f"time_constant: expected a finite number, got {time_constant!r}"
+            )
+        if time_constant < 0:
+            raise ConfigError(
+                f"time_constant: expected a non-negative number, got {time_constant}"
+            )
+        self._T = float(time_constant)
+        self._m = m
+        self._has_velocity_state = self._T > 0
+        l0 = (
+            np.zeros(m)
+            if initial_lengths is None
+            else _lengths(initial_lengths, m, "initial_lengths")
+        )
+
+        x0 = np.zeros(2 * m if self._has_velocity_state else m)
+        x0[:m] = l0
+        # The model vector is the default state of every new context.
+        self.DeclareContinuousState(BasicVector(x0))
+        # Scratch for the derivative: the callback runs at the integrator rate,
+        # so it works in place instead of allocating temporaries. Shared by all
+        # contexts, which is safe because it is copied out before returning.
+        self._u = np.empty(m)
+        self._a = np.empty(m)
+
+        self.cable_velocity_command_input = self.DeclareVectorInputPort(
+            "cable_velocity_command", m
+        )
+        self.cable_length_output = self.DeclareVectorOutputPort(
+            "cable_length",
+            m,
+            self._calc_length,
+            prerequisites_of_calc={self.xc_ticket()},
+        )
+        if self._has_velocity_state:
+            self.cable_velocity_output = self.DeclareVectorOutputPort(
+                "cable_velocity",
+                m,
+                self._calc_velocity_from_state,
+                prerequisites_of_calc={self.xc_ticket()},
+            )
+        else:
+            self.cable_velocity_output = self.DeclareVectorOutputPort(
+                "cable_velocity",
+                m,
+                self._calc_velocity_from_input,
+                prerequisites_of_calc={
+                    self.input_port_ticket(
+                        self.cable_velocity_command_input.get_index()
+                    )
+                },
+            )
+
+    @classmethod
+    def from_robot(cls, robot: Robot, initial_lengths=None) -> "Winches":
+        """Winches with the limits and time constant of robot.winch."""
+        w = robot.winch
+        return cls(
+            robot.num_cables,
+            w.max_velocity_m_per_s,
+            w.max_acceleration_m_per_s2,
+            w.time_constant_s,
+            initial_lengths,
+        )
+
+    @property
+    def num_cables(self) -> int:
+        return self._m
+
+    @property
+    def time_constant(self) -> float:
+        return self._T
+
+    def set_lengths(self, context, lengths) -> None:
+        """Sets the lengths l on context and puts the winches at rest (l̇ = 0)."""
+        x = np.zeros(context.get_continuous_state_vector().size())
+        x[: self._m] = _lengths(lengths, self._m, "lengths")
+        context.SetContinuousState(x)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        u = np.clip(
+            self.cable_velocity_command_input.Eval(context),
+            -self._v_max,
+            self._v_max,
+            out=self._u,
+        )
+        if not self._has_velocity_state:
+            derivatives.get_mutable_vector().SetFromVector(u)
+            return
+        m = self._m
+        # value() and get_mutable_value() are views of the context's state and
+        # of the derivative vector, so nothing here is copied or allocated.
+        ldot = context.get_continuous_state_vector().value()[m:]
+        xdot = derivatives.get_mutable_vector().get_mutable_value()
+        xdot[:m] = ldot
+        a = np.subtract(u, ldot, out=self._a)
+        a /= self._T
+        np.clip(a, -self._a_max, self._a_max, out=xdot[m:])
+
+    def _calc_length(self, context, output):
+        x = context.get_continuous_state_vector().value()
+        output.SetFromVector(x[: self._m])
+
+    def _calc_velocity_from_state(self, context, output):
+        x = context.get_continuous_state_vector().value()
+        output.SetFromVector(x[self._m :])
+
+    def _calc_velocity_from_input(self, context, output):
+        u = self.cable_velocity_command_input.Eval(context)
+        output.SetFromVector(np.clip(u, -self._v_max, self._v_max))
+
+
+def _is_real(value) -> bool:
+    return isinstance(value, int | float | np.integer | np.floating) and not (
+        isinstance(value, bool)
+    )
+
+
+def _positive(value, field: str) -> float:
+    if not _is_real(value) or math.isnan(value) or value <= 0:
+        raise ConfigError(f"{field}: expected a positive number, got {value!r}")
+    return float(value)
+
+
+def _lengths(value, m: int, field: str) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{field}: expected {m} numbers") from None
+    if a.size != m:
+        raise ConfigError(f"{field}: expected {m} numbers, got {a.size}")
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise ConfigError(f"{field}: expected positive finite lengths in m")
+    return a
