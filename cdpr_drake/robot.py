@@ -16,8 +16,8 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_load_typed
 
+from cdpr_drake.config import load_yaml
 from cdpr_drake.errors import ConfigError
 
 
@@ -266,12 +266,3 @@ def load_robot_config(name_or_path: str = "acrobot") -> RobotConfig:
 def load_robot(name_or_path: str = "acrobot") -> Robot:
     """Loads and validates a robot by built-in name or YAML file path."""
     return Robot.from_config(load_robot_config(name_or_path))
-
-
-def load_yaml(schema, text: str, where: str):
-    """`yaml_load_typed`, with its errors turned into one-line ConfigErrors."""
-    try:
-        return yaml_load_typed(schema=schema, data=text)
-    except Exception as e:  # Drake raises RuntimeError; PyYAML its own errors.
-        msg = " ".join(str(e).split())
-        raise ConfigError(f"{where}: {msg}") from None
