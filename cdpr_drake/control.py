@@ -1,0 +1,442 @@
+"""The control blocks of paper Fig. 4: VisualServoLaw, Adjoint, CableJacobian
+and PoseEstimator.
+
+Twist order. Every twist on a port is a Drake spatial velocity [ω; v]. The
+paper's (and ViSP's) [v; ω] appears only inside VisualServoLaw, which computes
+eq. 2 in that order and converts its output once; `TWIST_SWAP` is the matrix
+of that conversion, for code that works with matrices (e.g. stability.py).
+
+Timing. VisualServoLaw and PoseEstimator are discrete (the 25 Hz controller)
+and hold their outputs in discrete state between updates; Adjoint and
+CableJacobian are stateless maps of their held inputs. All discrete updates at
+one instant read the state from before that instant, so at update k the
+PoseEstimator integrates the twist commanded at k − 1, i.e. the one that the
+winches applied over the last period, and its new state is the estimate of the
+pose at k.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import LeafSystem
+
+from cdpr_drake.errors import ConfigError
+from cdpr_drake.features import drake_twist, interaction_matrix_inverse, skew
+from cdpr_drake.kinematics import jacobian
+from cdpr_drake.robot import Robot
+
+# The permutation between the two twist orders: [v; ω] = TWIST_SWAP [ω; v] and
+# back (it is its own inverse). A matrix M_paper acting on [v; ω] equals
+# M_drake @ TWIST_SWAP, where M_drake acts on [ω; v]; a map between twists
+# converts as M_drake = TWIST_SWAP @ M_paper @ TWIST_SWAP.
+TWIST_SWAP = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
+
+
+def _positive(value, field: str) -> float:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float | np.floating | np.integer)
+        or not math.isfinite(value)
+        or value <= 0
+    ):
+        raise ConfigError(f"{field}: expected a positive finite number, got {value!r}")
+    return float(value)
+
+
+def _rigid_transform(value, field: str) -> RigidTransform:
+    if not isinstance(value, RigidTransform):
+        raise ConfigError(
+            f"{field}: expected a RigidTransform, got {type(value).__name__}"
+        )
+    return value
+
+
+def rotation_from_theta_u(tu) -> np.ndarray:
+    """R = exp([θu]×) by Rodrigues' formula (the inverse of features.theta_u):
+    R = I + sin θ [u]× + (1 − cos θ) [u]×², series near θ = 0."""
+    tu = np.asarray(tu, dtype=float)
+    th = math.sqrt(float(tu @ tu))
+    S = skew(tu)
+    if th < 1e-6:
+        a, b = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
+    else:
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
+    return np.eye(3) + a * S + b * (S @ S)
+
+
+def adjoint_matrix(X_PC: RigidTransform) -> np.ndarray:
+    """A_d of eq. 4, in the paper's order: [v_P; ω_P] = A_d [v_C; ω_C]."""
+    R_PC = X_PC.rotation().matrix()
+    p_PC = X_PC.translation()
+    return np.block([[R_PC, skew(p_PC) @ R_PC], [np.zeros((3, 3)), R_PC]])  # eq. 4
+
+
+@dataclasses.dataclass
+class AdaptiveGain:
+    """ViSP's vpAdaptiveGain: λ(x) = (λ0 − λ∞) exp(−λ'0 x / (λ0 − λ∞)) + λ∞,
+    with x = ‖e‖. λ0 is the gain at x = 0 (near convergence), λ∞ the gain for
+    large errors and λ'0 ≥ 0 the rate at which λ falls at 0 (dλ/dx(0) = −λ'0).
+    λ0 = λ∞ gives a constant gain.
+    The defaults are ViSP's tutorial values vpAdaptiveGain(4, 0.4, 30).
+    """
+
+    gain_at_zero: float = 4.0
+    gain_at_infinity: float = 0.4
+    slope_at_zero: float = 30.0
+
+    def validate(self, where: str = "adaptive") -> None:
+        lam_inf = _positive(self.gain_at_infinity, f"{where}.gain_at_infinity")
+        lam_0 = _positive(self.gain_at_zero, f"{where}.gain_at_zero")
+        if lam_0 < lam_inf:
+            raise ConfigError(
+                f"{where}.gain_at_zero: expected at least gain_at_infinity "
+                f"({lam_inf}), got {lam_0}"
+            )
+        slope = self.slope_at_zero
+        if not isinstance(slope, int | float) or not math.isfinite(slope) or slope < 0:
+            raise ConfigError(
+                f"{where}.slope_at_zero: expected a non-negative finite number, "
+                f"got {slope!r}"
+            )
+
+    def __call__(self, x: float) -> float:
+        a = self.gain_at_zero - self.gain_at_infinity
+        if a == 0.0:
+            return self.gain_at_infinity
+        return a * math.exp(-self.slope_at_zero * x / a) + self.gain_at_infinity
+
+
+class VisualServoLaw(LeafSystem):
+    """The 2½D visual servoing law, eq. 2. Discrete, period `period` (25 Hz).
+
+    Input ports:
+      features (6): s = [p_CdC, x_o, y_o, θu_z].
+      depth (1): Z, depth of the target centre in C, m.
+      theta_u_CdC (3): θu of R_CdC.
+      visible (1): 1.0 if the target was detected, else 0.0.
+    Output port:
+      V_C_C (6): commanded camera twist [ω; v] in C (Drake order), held.
+
+    At each update, with e = s − s* and L̂_s built from the current features
+    (x, y from s, Z from depth, R_CdC from theta_u_CdC):
+
+      v_c = −λ L̂_s⁻¹ e           (eq. 2, paper order [v; ω])
+      V_C_C = [ω; v] of v_c       (the one place where the order changes)
+
+    λ is lambda_gain, or λ(‖e‖) of `adaptive` (an AdaptiveGain) when given,
+    which then replaces lambda_gain. While the target is not visible the
+    output is zero, which stops the winches (Fig. 4 has no other fallback).
+
+    The twist is computed from the inputs at the update and held in discrete
+    state, so the output has no direct feedthrough: this is the sampled
+    controller, and it breaks the camera → controller → plant loop. The state
+    starts at zero, so the output is zero until the first update (t = 0).
+    """
+
+    def __init__(
+        self,
+        period: float,
+        lambda_gain: float,
+        s_desired,
+        adaptive: AdaptiveGain | None = None,
+    ):
+        super().__init__()
+        self._period = _positive(period, "period")
+        self._lambda = _positive(lambda_gain, "lambda_gain")
+        s_star = np.asarray(s_desired, dtype=float)
+        if s_star.shape != (6,) or not np.all(np.isfinite(s_star)):
+            raise ConfigError(
+                f"s_desired: expected 6 finite numbers, got {np.shape(s_desired)}"
+            )
+        self._s_desired = s_star
+        if adaptive is not None:
+            adaptive.validate()
+        self._adaptive = adaptive
+
+        self.features_input = self.DeclareVectorInputPort("features", 6)
+        self.depth_input = self.DeclareVectorInputPort("depth", 1)
+        self.theta_u_CdC_input = self.DeclareVectorInputPort("theta_u_CdC", 3)
+        self.visible_input = self.DeclareVectorInputPort("visible", 1)
+        self._V_index = self.DeclareDiscreteState(6)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period, offset_sec=0.0, update=self._update
+        )
+        self.V_C_C_output = self.DeclareStateOutputPort("V_C_C", self._V_index)
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def s_desired(self) -> np.ndarray:
+        return self._s_desired.copy()
+
+    def gain(self, e_norm: float) -> float:
+        """λ for an error of norm e_norm."""
+        if self._adaptive is None:
+            return self._lambda
+        return self._adaptive(e_norm)
+
+    def camera_twist(self, s, Z, tu) -> np.ndarray:
+        """V_C_C ([ω; v], Drake order) for features s, depth Z and θu(R_CdC)."""
+        e = s - self._s_desired
+        L_s_hat_inv = interaction_matrix_inverse(
+            rotation_from_theta_u(tu), s[3], s[4], Z
+        )
+        lam = self.gain(math.sqrt(float(e @ e)))
+        v_c = -lam * (L_s_hat_inv @ e)  # eq. 2, [v; ω]
+        return drake_twist(v_c)
+
+    def _update(self, context, discrete_state):
+        V = discrete_state.get_mutable_vector(self._V_index)
+        if self.visible_input.Eval(context)[0] < 0.5:
+            V.SetZero()
+            return
+        V.set_value(
+            self.camera_twist(
+                self.features_input.Eval(context),
+                self.depth_input.Eval(context)[0],
+                self.theta_u_CdC_input.Eval(context),
+            )
+        )
+
+
+class Adjoint(LeafSystem):
+    """Camera twist to platform twist, eq. 3–4, with the estimated (nominal)
+    camera mount X_PC. Stateless, direct feedthrough.
+
+    Input port:
+      V_C_C (6): camera twist [ω; v] in C.
+    Output port:
+      V_P_P (6): platform twist [ω; v] in P.
+
+    Eq. 4 in the paper's order is [v_P; ω_P] = Â_d [v_C; ω_C] with
+    Â_d = [[R_PC, [p_PC]× R_PC], [0, R_PC]]. In Drake's order the same map is
+
+      V_P_P = [[R_PC, 0], [[p_PC]× R_PC, R_PC]] V_C_C       (eq. 3)
+
+    i.e. ω_P = R_PC ω_C and v_P = R_PC v_C + p_PC × ω_P: the twist of P when C
+    moves rigidly with it.
+    """
+
+    def __init__(self, X_PC: RigidTransform):
+        super().__init__()
+        self._X_PC = _rigid_transform(X_PC, "X_PC")
+        self._A_d = TWIST_SWAP @ adjoint_matrix(self._X_PC) @ TWIST_SWAP
+        self.V_C_C_input = self.DeclareVectorInputPort("V_C_C", 6)
+        # Recompute only when the (held) input changes, not at every
+        # integrator stage of the continuous plant.
+        self.V_P_P_output = self.DeclareVectorOutputPort(
+            "V_P_P",
+            6,
+            self._calc_V_P_P,
+            prerequisites_of_calc={
+                self.input_port_ticket(self.V_C_C_input.get_index())
+            },
+        )
+
+    @property
+    def X_PC(self) -> RigidTransform:
+        return self._X_PC
+
+    def _calc_V_P_P(self, context, output):
+        output.set_value(self._A_d @ self.V_C_C_input.Eval(context))  # eq. 3
+
+
+class CableJacobian(LeafSystem):
+    """Platform twist to cable velocities, eq. 5–6, with the nominal robot and
+    the estimated pose. Stateless, direct feedthrough.
+
+    Input ports:
+      V_P_P (6): platform twist [ω; v] in P.
+      X_WP_hat (abstract RigidTransform): estimated platform pose.
+    Output port:
+      cable_velocity (m): l̇ = Â V_P_P, m/s, positive lengthens.
+
+    Â = kinematics.jacobian(robot, X_WP_hat), whose row i is
+    [(b_i × u_i)ᵀ, u_iᵀ]: eq. 6 with its column blocks in Drake's order.
+    """
+
+    def __init__(self, robot: Robot):
+        super().__init__()
+        if not isinstance(robot, Robot):
+            raise ConfigError(f"robot: expected a Robot, got {type(robot).__name__}")
+        self._robot = robot
+        m = robot.num_cables
+        self.V_P_P_input = self.DeclareVectorInputPort("V_P_P", 6)
+        self.X_WP_hat_input = self.DeclareAbstractInputPort(
+            "X_WP_hat", AbstractValue.Make(RigidTransform())
+        )
+        self.cable_velocity_output = self.DeclareVectorOutputPort(
+            "cable_velocity",
+            m,
+            self._calc_cable_velocity,
+            prerequisites_of_calc={
+                self.input_port_ticket(self.V_P_P_input.get_index()),
+                self.input_port_ticket(self.X_WP_hat_input.get_index()),
+            },
+        )
+
+    def _calc_cable_velocity(self, context, output):
+        A_hat = jacobian(self._robot, self.X_WP_hat_input.Eval(context))  # eq. 6
+        output.set_value(A_hat @ self.V_P_P_input.Eval(context))  # eq. 5
+
+
+def se3_exp(V, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """exp(V dt) on SE(3) for a body twist V = [ω; v], as (q, p): the unit
+    quaternion (w, x, y, z) and the translation of the displacement.
+
+    With φ = ω dt, ρ = v dt, θ = |φ|:
+      q = [cos(θ/2), sin(θ/2) φ/θ]
+      p = (I + (1 − cos θ)/θ² [φ]× + (θ − sin θ)/θ³ [φ]×²) ρ
+    (Taylor series below θ = 1e-6). This is the exact motion under a constant
+    body twist, ViSP's vpExponentialMap::direct.
+    """
+    wx, wy, wz = (float(c) * dt for c in V[0:3])
+    rho = np.asarray(V[3:6], dtype=float) * dt
+    th2 = wx * wx + wy * wy + wz * wz
+    th = math.sqrt(th2)
+    if th < 1e-6:
+        b, c = 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0
+        s_half = 0.5 - th2 / 48.0  # sin(θ/2)/θ
+    else:
+        b = (1.0 - math.cos(th)) / th2
+        c = (th - math.sin(th)) / (th2 * th)
+        s_half = math.sin(0.5 * th) / th
+    q = np.array([math.cos(0.5 * th), s_half * wx, s_half * wy, s_half * wz])
+    phi = np.array([wx, wy, wz])
+    phi_x_rho = np.cross(phi, rho)
+    p = rho + b * phi_x_rho + c * np.cross(phi, phi_x_rho)
+    return q, p
+
+
+def _quaternion_product(a, b) -> np.ndarray:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
+
+
+class PoseEstimator(LeafSystem):
+    """Coarse platform pose estimate by integrating the commanded platform
+    twist from the known initial pose (paper Sec. II). Discrete, period
+    `period` (25 Hz).
+
+    Input ports:
+      V_P_P (6): commanded platform twist [ω; v] in P.
+      X_WP_correction (abstract RigidTransform): only if with_correction.
+      correction_valid (1): only if with_correction; 1.0 to use the correction.
+    Output ports:
+      X_WP_hat (abstract RigidTransform): estimated pose, held.
+      p_WP_hat (3): its translation, held.
+      quat_WP_hat (4): its rotation as a unit quaternion (w, x, y, z), held.
+
+    Update (T = period):
+
+      X_WP_hat(k+1) = X_WP_hat(k) · exp(V_P_P T)
+
+    with the exact SE(3) exponential of the body twist (`se3_exp`), so a
+    constant twist gives the exact screw motion and the estimate stays on
+    SE(3); the quaternion is renormalised at each step against round-off.
+    When correction_valid is 1 at an update, X_WP_correction becomes the new
+    estimate instead (no integration on that step: the correction is taken as
+    the pose at that instant). State: quaternion (4) and translation (3), two
+    discrete groups, starting at X_WP0. The outputs are the state, so there
+    is no direct feedthrough.
+    """
+
+    def __init__(
+        self, period: float, X_WP0: RigidTransform, with_correction: bool = False
+    ):
+        super().__init__()
+        self._period = _positive(period, "period")
+        X_WP0 = _rigid_transform(X_WP0, "X_WP0")
+        q0 = X_WP0.rotation().ToQuaternion().wxyz()
+        self._quat_index = self.DeclareDiscreteState(q0)
+        self._p_index = self.DeclareDiscreteState(X_WP0.translation())
+
+        self.V_P_P_input = self.DeclareVectorInputPort("V_P_P", 6)
+        self._with_correction = bool(with_correction)
+        if self._with_correction:
+            self.X_WP_correction_input = self.DeclareAbstractInputPort(
+                "X_WP_correction", AbstractValue.Make(RigidTransform())
+            )
+            self.correction_valid_input = self.DeclareVectorInputPort(
+                "correction_valid", 1
+            )
+        else:
+            self.X_WP_correction_input = None
+            self.correction_valid_input = None
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period, offset_sec=0.0, update=self._update
+        )
+        self.X_WP_hat_output = self.DeclareAbstractOutputPort(
+            "X_WP_hat",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_X_WP_hat,
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self.p_WP_hat_output = self.DeclareStateOutputPort("p_WP_hat", self._p_index)
+        self.quat_WP_hat_output = self.DeclareStateOutputPort(
+            "quat_WP_hat", self._quat_index
+        )
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    def set_pose(self, context, X_WP: RigidTransform) -> None:
+        """Sets the estimate in `context` (e.g. a new initial pose)."""
+        state = context.get_mutable_discrete_state()
+        state.set_value(self._quat_index, X_WP.rotation().ToQuaternion().wxyz())
+        state.set_value(self._p_index, X_WP.translation())
+
+    def _update(self, context, discrete_state):
+        q_state = discrete_state.get_mutable_vector(self._quat_index)
+        p_state = discrete_state.get_mutable_vector(self._p_index)
+        q = context.get_discrete_state(self._quat_index).get_value()
+        p = context.get_discrete_state(self._p_index).get_value()
+        if (
+            self._with_correction
+            and self.correction_valid_input.Eval(context)[0] >= 0.5
+        ):
+            X = self.X_WP_correction_input.Eval(context)
+            q_new = X.rotation().ToQuaternion().wxyz()
+            # Same rotation, but no sign jump in the logged quaternion.
+            q_state.set_value(-q_new if q_new @ q < 0.0 else q_new)
+            p_state.set_value(X.translation())
+            return
+        dq, dp = se3_exp(self.V_P_P_input.Eval(context), self._period)
+        q_new = _quaternion_product(q, dq)
+        q_new /= math.sqrt(float(q_new @ q_new))
+        R_WP = _rotation_from_quaternion(q)
+        q_state.set_value(q_new)
+        p_state.set_value(p + R_WP @ dp)
+
+    def _calc_X_WP_hat(self, context, output):
+        q = context.get_discrete_state(self._quat_index).get_value()
+        p = context.get_discrete_state(self._p_index).get_value()
+        output.set_value(
+            RigidTransform(RotationMatrix(_rotation_from_quaternion(q)), p)
+        )
+
+
+def _rotation_from_quaternion(q) -> np.ndarray:
+    """The rotation matrix of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
