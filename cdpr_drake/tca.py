@@ -1,0 +1,109 @@
+"""The tension correction algorithm (TCA) of paper Sec. III, eq. 11."""
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from cdpr_drake.errors import ConfigError
+
+
+def _finite(value, field: str) -> float:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float | np.floating | np.integer)
+        or not math.isfinite(value)
+    ):
+        raise ConfigError(f"{field}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def tension_correction(tension_measured, tau_threshold: float, k_c: float):
+    """δl̇ of eq. 11 for measured tensions τ_m (m,), as a new array:
+
+      δl̇_i = −k_c (τ_t − τ_mi)   if τ_mi < τ_t,   else 0        (eq. 11)
+
+    A non-finite reading (a NaN from a failed sensor, or ±inf) gives δl̇_i = 0:
+    the TCA never acts on a reading it cannot trust.
+    """
+    tau_m = np.asarray(tension_measured, dtype=float)
+    deficit = tau_threshold - tau_m
+    # NaN > 0 is False, but −inf would pass and give −inf, hence isfinite.
+    slack = np.isfinite(tau_m) & (deficit > 0.0)
+    delta_l_dot = np.zeros_like(tau_m)
+    delta_l_dot[slack] = -k_c * deficit[slack]  # eq. 11
+    return delta_l_dot
+
+
+class TensionCorrection(LeafSystem):
+    """Cable velocity correction from measured tensions, eq. 11. Discrete, its
+    own period `period` (the TCA loop: 25 Hz in the paper's experiments, up
+    to 512 Hz).
+
+    Input port:
+      tension_measured (m): measured cable tensions τ_m, N.
+    Output port:
+      cable_velocity_correction (m): δl̇ ≤ 0, m/s, held between updates.
+
+    Parameters: tau_threshold τ_t (N, the tension under which a cable counts
+    as slack; the paper uses 1 N), k_c (m/(N·s), ≥ 0; the paper uses 0.04)
+    and enabled (False: the output is always zero and no event is declared,
+    which is the "VS without TCA" experiments).
+
+    The correction is computed from the tensions at each update and held in
+    discrete state (starting at zero), so the output has no direct
+    feedthrough from the sensors.
+    """
+
+    def __init__(
+        self,
+        period: float,
+        num_cables: int,
+        tau_threshold: float,
+        k_c: float,
+        enabled: bool = True,
+    ):
+        super().__init__()
+        period = _finite(period, "period")
+        if period <= 0:
+            raise ConfigError(f"period: expected a positive number, got {period}")
+        if (
+            isinstance(num_cables, bool)
+            or not isinstance(num_cables, int | np.integer)
+            or num_cables < 1
+        ):
+            raise ConfigError(
+                f"num_cables: expected a positive integer, got {num_cables!r}"
+            )
+        self._tau_t = _finite(tau_threshold, "tau_threshold")
+        self._k_c = _finite(k_c, "k_c")
+        if self._k_c < 0:
+            raise ConfigError(f"k_c: expected a non-negative number, got {k_c}")
+        self._period = period
+        self._enabled = bool(enabled)
+        m = int(num_cables)
+
+        self.tension_measured_input = self.DeclareVectorInputPort("tension_measured", m)
+        self._correction_index = self.DeclareDiscreteState(m)
+        if self._enabled:
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                period_sec=period, offset_sec=0.0, update=self._update
+            )
+        self.cable_velocity_correction_output = self.DeclareStateOutputPort(
+            "cable_velocity_correction", self._correction_index
+        )
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def enabled(self) -> bool:
+        return self._enabled
+
+    def _update(self, context, discrete_state):
+        discrete_state.get_mutable_vector(self._correction_index).set_value(
+            tension_correction(
+                self.tension_measured_input.Eval(context), self._tau_t, self._k_c
+            )
+        )
