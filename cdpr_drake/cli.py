@@ -9,8 +9,16 @@ import sys
 from cdpr_drake.errors import ConfigError
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line and exit status 2."""
+
+    def error(self, message):
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def _build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="cdpr-drake",
         description="Visual servoing of cable-driven parallel robots, in Drake.",
     )
@@ -19,10 +27,6 @@ def _build_parser() -> argparse.ArgumentParser:
 
     commands.add_all(sub)
     return parser
-
-
-class _Parser(argparse.ArgumentParser):
-    pass
 
 
 def main(argv=None) -> int:

@@ -7,8 +7,9 @@ pretensioned by the static solution of `kinematics.static_tensions`:
     0.5–1.0 s  C1, C2 paid out by 4 cm (they go slack); held until 2.0 s
     2.0–3.0 s  C1, C2 paid back in (taut again)
     3.0–5.0 s  the lengths follow a 3 cm move of the platform in x, −y, z
-    5.0–5.5 s  C5, C6 paid out by 3 cm (slack); held until 6.0 s
-    6.0–7.0 s  C5, C6 paid back in
+    5.0–5.5 s  C5, C6 paid out by 3 cm; held until 6.0 s. The platform swings
+               towards them and C1, C2 go slack instead (a slack transfer)
+    6.0–7.0 s  C5, C6 paid back in; C1, C2 taut again
 
 The platform moves through the lengths it is given, not a controller's, so
 this is a test bed for the cable law and the log format.
@@ -18,14 +19,25 @@ import dataclasses
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import (
+    ApplySimulatorConfig,
+    Simulator,
+    SimulatorConfig,
+)
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from cdpr_drake.kinematics import pose_from_xyz_rxyz_deg, pretensioned_lengths
+from cdpr_drake.kinematics import (
+    GRAVITY_W,
+    pose_from_xyz_rxyz_deg,
+    pretensioned_lengths,
+)
 from cdpr_drake.plant import CablePlant
-from cdpr_drake.robot import Robot
+from cdpr_drake.robot import Robot, load_robot
+from cdpr_drake.runlog import RunDirectory, advance
+from cdpr_drake.sensors import TensionSensors
+from cdpr_drake.winches import Winches
 
 # The paper's initial pose (Sec. IV-B), ViSP Rxyz Euler angles.
 X_WP0_XYZ = [0.202, 0.118, 0.268]
@@ -90,8 +102,6 @@ def simulate_plant_only(
 ):
     """Simulates the plant alone from rest at the initial pose; returns the
     Simulator and the plant, for benchmarks and tests."""
-    from pydrake.systems.analysis import ApplySimulatorConfig
-
     diagram, plant = make_plant_only_diagram(robot, profile)
     simulator = Simulator(diagram)
     if simulator_config is not None:
@@ -101,3 +111,126 @@ def simulate_plant_only(
     simulator.Initialize()
     simulator.AdvanceTo(duration)
     return simulator, plant
+
+
+def default_simulator_config() -> SimulatorConfig:
+    # RK3 with error control: 8 s of the demo in ~3.4k derivative evaluations,
+    # and within 1 µm of an RK5 run at 1e-10 (benchmark and test_plant).
+    return SimulatorConfig(
+        integration_scheme="runge_kutta3", accuracy=1e-4, max_step_size=0.01
+    )
+
+
+@dataclasses.dataclass
+class PlantDemoConfig:
+    """The plant demo's settings (a YAML-able dataclass)."""
+
+    robot: str = "acrobot"
+    duration_s: float = DURATION_S
+    log_rate_hz: float = 100.0
+    sensor_rate_hz: float = 25.0
+    seed: int = 0
+    ideal_sensors: bool = False
+
+
+def make_plant_demo_diagram(robot: Robot, config: PlantDemoConfig):
+    """LengthProfile' (velocity commands) → Winches → CablePlant →
+    TensionSensors, with loggers. Returns (diagram, handles)."""
+    profile = scripted_length_profile(robot)
+    builder = DiagramBuilder()
+    command = builder.AddNamedSystem(
+        "WinchCommand", TrajectorySource(profile.trajectory().derivative())
+    )
+    winches = builder.AddNamedSystem(
+        "Winches", Winches.from_robot(robot, initial_lengths=profile.l[0])
+    )
+    plant = builder.AddNamedSystem("CablePlant", CablePlant(robot))
+    sensors = builder.AddNamedSystem(
+        "TensionSensors",
+        TensionSensors.from_robot(
+            robot,
+            period=1.0 / config.sensor_rate_hz,
+            seed=config.seed,
+            ideal=config.ideal_sensors,
+        ),
+    )
+    builder.Connect(command.get_output_port(), winches.cable_velocity_command_input)
+    builder.Connect(winches.cable_length_output, plant.cable_length_input)
+    builder.Connect(plant.tension_output, sensors.tension_true_input)
+    period = 1.0 / config.log_rate_hz
+    loggers = {
+        "cable_length": LogVectorOutput(winches.cable_length_output, builder, period),
+        "cable_velocity": LogVectorOutput(
+            winches.cable_velocity_output, builder, period
+        ),
+        "tension_true": LogVectorOutput(plant.tension_output, builder, period),
+        "tension_measured": LogVectorOutput(
+            sensors.tension_measured_output, builder, period
+        ),
+        "state": LogVectorOutput(plant.state_output, builder, period),
+    }
+    diagram = builder.Build()
+    diagram.set_name("plant_demo")
+    return diagram, dict(plant=plant, winches=winches, loggers=loggers)
+
+
+def state_signals(t, x) -> dict:
+    """signals.npz fields from logged plant states x (N × 13)."""
+    q = x[:, 0:4] / np.linalg.norm(x[:, 0:4], axis=1, keepdims=True)
+    return {
+        "t": t,
+        "p_WP": x[:, 4:7],
+        "quat_WP": q,
+        "w_WP": x[:, 7:10],
+        "v_WP": x[:, 10:13],
+    }
+
+
+def run(config: PlantDemoConfig, out) -> RunDirectory:
+    """Builds, simulates and logs the plant demo into the run directory out."""
+    robot = load_robot(config.robot)
+    run_dir = RunDirectory(
+        out, "plant-demo", dataclasses.asdict(config), seed=config.seed
+    )
+    run_dir.meta.update(robot=robot.to_meta(), gravity=GRAVITY_W.tolist())
+    run_dir.write_meta()
+    diagram, h = make_plant_demo_diagram(robot, config)
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(default_simulator_config(), simulator)
+    context = simulator.get_mutable_context()
+    h["plant"].set_state(
+        h["plant"].GetMyMutableContextFromRoot(context), initial_pose()
+    )
+    status, failure, wall = "ok", None, 0.0
+    try:
+        simulator.Initialize()
+        wall = advance(simulator, config.duration_s, "plant-demo")
+    except KeyboardInterrupt:
+        status, failure = "interrupted", "interrupted by the user"
+    except RuntimeError as e:
+        status, failure = "failed", " ".join(str(e).split())
+    finally:
+        signals = logged_signals(h["loggers"], context)
+        run_dir.write_signals(signals)
+        sim_time = context.get_time()
+        run_dir.finish(
+            status,
+            failure,
+            sim_time_s=sim_time,
+            wall_time_s=wall,
+            real_time_factor=sim_time / wall if wall > 0 else None,
+            num_derivative_evaluations=(
+                simulator.get_integrator().get_num_derivative_evaluations()
+            ),
+        )
+    return run_dir
+
+
+def logged_signals(loggers: dict, root_context) -> dict:
+    logs = {k: v.FindLog(root_context) for k, v in loggers.items()}
+    state = logs.pop("state")
+    signals = state_signals(state.sample_times(), state.data().T)
+    n = len(signals["t"])
+    for name, log in logs.items():
+        signals[name] = log.data().T[:n]
+    return signals

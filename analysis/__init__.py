@@ -1,0 +1,1 @@
+"""Turning run logs into figures, tables and metrics."""
