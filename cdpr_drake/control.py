@@ -154,6 +154,7 @@ class VisualServoLaw(LeafSystem):
         self._s_desired = s_star
         if adaptive is not None:
             adaptive.validate()
+            adaptive = dataclasses.replace(adaptive)  # a copy: no later edits
         self._adaptive = adaptive
 
         self.features_input = self.DeclareVectorInputPort("features", 6)
