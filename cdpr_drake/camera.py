@@ -1,0 +1,395 @@
+"""The Camera block of the paper's Fig. 4, in two modes.
+
+- geometric: `GeometricCamera`, an ideal pinhole projection of the tag's four
+  corners, with optional pixel noise; no rendering.
+- rendered: `add_rendered_camera`, a Drake `RgbdSensor` with `RenderEngineVtk`
+  (headless) on the platform, looking at a textured AprilTag 36h11 mesh lying
+  on the floor.
+
+Frames: P the platform, C the camera (+Cz along the optical axis, +Cx right,
++Cy down; OpenCV, ViSP and Drake's RgbdSensor agree), T the tag (see
+cdpr_drake.tag), W the world. The camera sees the tag at
+X_CT = (X_WP · X_PC)⁻¹ · X_WT.
+
+Pixels: OpenCV's convention, which Drake's CameraInfo shares: pixel (i, j)
+is centred on the integer coordinates (u, v) = (i, j), so the image covers
+[−0.5, width − 0.5] × [−0.5, height − 0.5] and the centred principal point
+is ((width − 1)/2, (height − 1)/2).
+
+Poses in the config are the paper's [x, y, z (m); a, b, c (deg)] with ViSP's
+Rxyz Euler angles, R = Rx(a) Ry(b) Rz(c) (cdpr_drake.kinematics).
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import (
+    Box,
+    ClippingRange,
+    ColorRenderCamera,
+    DepthRange,
+    DepthRenderCamera,
+    FramePoseVector,
+    GeometryFrame,
+    GeometryInstance,
+    MakePhongIllustrationProperties,
+    MakeRenderEngineVtk,
+    Mesh,
+    PerceptionProperties,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+    Rgba,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.primitives import ZeroOrderHold
+from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
+
+from cdpr_drake.errors import ConfigError
+from cdpr_drake.kinematics import pose_from_xyz_rxyz_deg
+from cdpr_drake.tag import tag_corners_T, tag_mesh_path
+
+
+@dataclasses.dataclass
+class PoseConfig:
+    """A pose as the paper writes it: xyz in m, ViSP Rxyz Euler angles in
+    degrees, R = Rx(a) Ry(b) Rz(c)."""
+
+    xyz: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rxyz_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def to_rigid_transform(self, name: str = "pose") -> RigidTransform:
+        if len(self.xyz) != 3 or len(self.rxyz_deg) != 3:
+            raise ConfigError(f"{name}: xyz and rxyz_deg must have 3 numbers each")
+        return pose_from_xyz_rxyz_deg(self.xyz, self.rxyz_deg)
+
+
+@dataclasses.dataclass
+class IntrinsicsConfig:
+    """Pinhole intrinsics in pixels, no distortion."""
+
+    width: int = 640
+    height: int = 480
+    fx: float = 400.0
+    fy: float = 400.0
+    cx: float = 319.5
+    cy: float = 239.5
+
+
+@dataclasses.dataclass
+class CameraConfig:
+    """The camera on the platform and the tag on the floor.
+
+    The defaults of X_PC and X_WT come from analysis/fit_camera_mount.py: the
+    mount and the tag pose that best reproduce the paper's X_CT0, X_CT* and
+    o0, o* at X_WP0, X_WP* (paper Sec. IV), with the tag lying on the floor
+    (z = 0, face up). The intrinsics (f = 400 px, a 62° vertical field of
+    view) and the 8 cm tag keep the four corners at least 40 px inside the
+    image along the ideal 2½D VS path from X_WP0 to X_WP* (checked by that
+    script and the tests), with the tag 90-120 px wide for an accurate PnP.
+    X_CdT, the desired tag pose in the camera, is the paper's X_CT*.
+
+    mode: "geometric" (projected corners) or "rendered" (RenderEngineVtk).
+    period_s: the camera's frame period (25 Hz in the paper).
+    pixel_noise_std_px: std of the Gaussian noise added to each corner
+      coordinate in geometric mode; seed makes it reproducible.
+    tag_id: the AprilTag 36h11 id; tag_size_m: the black square's side.
+    """
+
+    mode: str = "geometric"
+    period_s: float = 0.04
+    intrinsics: IntrinsicsConfig = dataclasses.field(default_factory=IntrinsicsConfig)
+    # From analysis/fit_camera_mount.py (see its docstring for the residuals).
+    X_PC: PoseConfig = dataclasses.field(
+        default_factory=lambda: PoseConfig(
+            xyz=[-0.1254, 0.1172, -0.0518], rxyz_deg=[-179.625, -1.420, -179.035]
+        )
+    )
+    # From analysis/fit_camera_mount.py.
+    X_WT: PoseConfig = dataclasses.field(
+        default_factory=lambda: PoseConfig(
+            xyz=[-0.0848, 0.0882, 0.0], rxyz_deg=[0.0, 0.0, -1.706]
+        )
+    )
+    # The paper's desired tag pose in the camera, X_CT* (Sec. IV).
+    X_CdT: PoseConfig = dataclasses.field(
+        default_factory=lambda: PoseConfig(
+            xyz=[-0.14, 0.115, 0.35], rxyz_deg=[178.0, -20.0, 147.0]
+        )
+    )
+    tag_id: int = 0
+    tag_size_m: float = 0.08
+    pixel_noise_std_px: float = 0.0
+    seed: int = 0
+
+    def validate(self) -> None:
+        if self.mode not in ("geometric", "rendered"):
+            raise ConfigError(
+                f"camera.mode: expected 'geometric' or 'rendered', got {self.mode!r}"
+            )
+        if not self.period_s > 0:
+            raise ConfigError(f"camera.period_s: must be > 0, got {self.period_s}")
+        if not self.tag_size_m > 0:
+            raise ConfigError(f"camera.tag_size_m: must be > 0, got {self.tag_size_m}")
+        if self.pixel_noise_std_px < 0:
+            raise ConfigError(
+                f"camera.pixel_noise_std_px: must be ≥ 0, got {self.pixel_noise_std_px}"
+            )
+        k = self.intrinsics
+        if not (k.width > 0 and k.height > 0 and k.fx > 0 and k.fy > 0):
+            raise ConfigError("camera.intrinsics: width, height, fx, fy must be > 0")
+        if not (0 < k.cx < k.width and 0 < k.cy < k.height):
+            raise ConfigError("camera.intrinsics: (cx, cy) must lie inside the image")
+
+    def camera_info(self) -> CameraInfo:
+        k = self.intrinsics
+        return CameraInfo(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
+
+    def K(self) -> np.ndarray:
+        k = self.intrinsics
+        return np.array([[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]])
+
+    def X_PC_transform(self) -> RigidTransform:
+        return self.X_PC.to_rigid_transform("camera.X_PC")
+
+    def X_WT_transform(self) -> RigidTransform:
+        return self.X_WT.to_rigid_transform("camera.X_WT")
+
+    def X_CdT_transform(self) -> RigidTransform:
+        return self.X_CdT.to_rigid_transform("camera.X_CdT")
+
+
+def project_tag_corners(X_CT: RigidTransform, K: np.ndarray, tag_size: float):
+    """Pinhole projection of the tag's corners: returns (uv (4×2) pixels in
+    ArUco's corner order, p_CQ (4×3) the corners in C)."""
+    p_CQ = X_CT.multiply(tag_corners_T(tag_size).T).T
+    z = p_CQ[:, 2:3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = p_CQ[:, :2] / z * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    return uv, p_CQ
+
+
+def tag_in_view(
+    X_CT: RigidTransform, K, width: int, height: int, tag_size: float, margin_px=0.0
+) -> bool:
+    """True if the tag's printed face is towards the camera, every corner is
+    in front of it and every corner is inside the image by `margin_px`."""
+    uv, p_CQ = project_tag_corners(X_CT, K, tag_size)
+    # The camera must be on the +Tz side (the printed face), i.e. p_CT · z_T < 0.
+    facing = X_CT.translation() @ X_CT.rotation().matrix()[:, 2] < 0.0
+    if not facing or np.any(p_CQ[:, 2] <= 0.0):
+        return False
+    lo = -0.5 + margin_px
+    return bool(
+        np.all(uv[:, 0] >= lo)
+        and np.all(uv[:, 0] <= width - 0.5 - margin_px)
+        and np.all(uv[:, 1] >= lo)
+        and np.all(uv[:, 1] <= height - 0.5 - margin_px)
+    )
+
+
+class GeometricCamera(LeafSystem):
+    """An ideal pinhole camera that sees only the tag's four corners.
+
+    Input ports:
+      X_WP (abstract RigidTransform): the true platform pose.
+    Output ports:
+      corners_px (8): [u0, v0, …, u3, v3], the corners in ArUco's order
+        (tag_corners_T), in pixels.
+      visible (1): 1.0 if the tag faces the camera, is in front of it and all
+        four corners are inside the image, else 0.0.
+
+    Rate: a frame is taken at t = k · period (and at initialisation) and held
+    until the next one; the outputs come from that discrete state (no direct
+    feedthrough), like a real camera's last exposed frame.
+
+    Equation: X_CT = (X_WP · X_PC)⁻¹ · X_WT, u = fx X/Z + cx, v = fy Y/Z + cy
+    for each corner (X, Y, Z) in C, plus N(0, σ²) noise per coordinate drawn
+    from a generator seeded by (seed, k), so a run is reproducible. When the
+    tag is not visible the corners of the last visible frame are held.
+    """
+
+    def __init__(self, config: CameraConfig):
+        super().__init__()
+        config.validate()
+        self._X_PC = config.X_PC_transform()
+        self._X_WT = config.X_WT_transform()
+        self._K = config.K()
+        self._width = config.intrinsics.width
+        self._height = config.intrinsics.height
+        self._tag_size = config.tag_size_m
+        self._sigma = config.pixel_noise_std_px
+        self._seed = config.seed
+        self._period = config.period_s
+        self.X_WP_input = self.DeclareAbstractInputPort(
+            "X_WP", AbstractValue.Make(RigidTransform())
+        )
+        # State: [corners (8), visible (1)].
+        self._state = self.DeclareDiscreteState(9)
+        self.corners_output = self.DeclareVectorOutputPort(
+            "corners_px",
+            8,
+            self._calc_corners,
+            {self.discrete_state_ticket(self._state)},
+        )
+        self.visible_output = self.DeclareVectorOutputPort(
+            "visible", 1, self._calc_visible, {self.discrete_state_ticket(self._state)}
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+
+    def X_CT(self, X_WP: RigidTransform) -> RigidTransform:
+        return (X_WP @ self._X_PC).inverse() @ self._X_WT
+
+    def _update(self, context, discrete_state):
+        X_CT = self.X_CT(self.X_WP_input.Eval(context))
+        x = discrete_state.get_mutable_vector(self._state)
+        if not tag_in_view(X_CT, self._K, self._width, self._height, self._tag_size):
+            x.SetAtIndex(8, 0.0)
+            return
+        uv, _ = project_tag_corners(X_CT, self._K, self._tag_size)
+        if self._sigma > 0:
+            k = int(round(context.get_time() / self._period))
+            rng = np.random.default_rng([self._seed, k])
+            uv = uv + rng.normal(0.0, self._sigma, uv.shape)
+        x.SetFromVector(np.concatenate([uv.reshape(-1), [1.0]]))
+
+    def _calc_corners(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._state).value()[:8])
+
+    def _calc_visible(self, context, output):
+        output.SetAtIndex(0, context.get_discrete_state(self._state).value()[8])
+
+
+class PlatformPoseToGeometry(LeafSystem):
+    """Turns the platform pose into the FramePoseVector that SceneGraph needs
+    for the platform frame that carries the camera.
+
+    Input ports: X_WP (abstract RigidTransform).
+    Output ports: geometry_pose (abstract FramePoseVector), direct feedthrough.
+    """
+
+    def __init__(self, frame_id):
+        super().__init__()
+        self._frame_id = frame_id
+        self.X_WP_input = self.DeclareAbstractInputPort(
+            "X_WP", AbstractValue.Make(RigidTransform())
+        )
+        self.geometry_pose_output = self.DeclareAbstractOutputPort(
+            "geometry_pose",
+            lambda: AbstractValue.Make(FramePoseVector()),
+            self._calc,
+        )
+
+    def _calc(self, context, output):
+        poses = output.get_mutable_value()
+        poses.clear()
+        poses.set_value(self._frame_id, self.X_WP_input.Eval(context))
+
+
+RENDERER_NAME = "cdpr_vtk"
+
+
+def add_rendered_camera(
+    builder, X_WP_output_port, config: CameraConfig, scene_graph=None
+):
+    """Adds the rendered camera to `builder` and returns its colour image
+    port (ImageRgba8U, `config.intrinsics` size).
+
+    Adds, each with a name: a SceneGraph ("scene_graph", unless one is given)
+    with a headless RenderEngineVtk; a "platform_pose_to_geometry" system
+    that places a "platform" frame at X_WP (connected to X_WP_output_port,
+    if given; otherwise its X_WP input is left for the caller to connect or
+    export); the tag mesh anchored at X_WT, face up, and a grey floor just
+    below it; an RgbdSensor ("camera_sensor") at X_PC on the platform frame;
+    and a ZeroOrderHold ("camera_frame_hold") of its colour image at the
+    camera period.
+
+    Rendering happens only at the camera rate: the sensor renders on demand
+    and only the hold's periodic update pulls its image, so a frame is
+    exposed at t = k · period and held; FeatureExtraction, at the same rate,
+    processes the frame exposed at the previous tick, as GeometricCamera's.
+    Only the colour image is held (the depth and label images are never
+    rendered unless someone evaluates those sensor ports).
+    """
+    config.validate()
+    if scene_graph is None:
+        scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    if not scene_graph.HasRenderer(RENDERER_NAME):
+        scene_graph.AddRenderer(
+            RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams())
+        )
+    source_id = scene_graph.RegisterSource("camera_platform")
+    frame_id = scene_graph.RegisterFrame(source_id, GeometryFrame("platform"))
+
+    # The tag: its MTL supplies the texture, so no diffuse colour is set here
+    # (Drake warns when both are given).
+    tag = GeometryInstance(
+        config.X_WT_transform(),
+        Mesh(str(tag_mesh_path(config.tag_id, config.tag_size_m)), 1.0),
+        "apriltag",
+    )
+    tag.set_perception_properties(PerceptionProperties())
+    scene_graph.RegisterAnchoredGeometry(source_id, tag)
+    # The floor, 1 mm under the tag so that the two never z-fight.
+    floor = GeometryInstance(
+        RigidTransform([0.0, 0.0, -0.001 - 0.005]), Box(3.0, 3.0, 0.01), "floor"
+    )
+    props = PerceptionProperties()
+    props.AddProperty("phong", "diffuse", Rgba(0.45, 0.45, 0.45, 1.0))
+    floor.set_perception_properties(props)
+    floor.set_illustration_properties(
+        MakePhongIllustrationProperties([0.45, 0.45, 0.45, 1.0])
+    )
+    scene_graph.RegisterAnchoredGeometry(source_id, floor)
+
+    to_geometry = builder.AddNamedSystem(
+        "platform_pose_to_geometry", PlatformPoseToGeometry(frame_id)
+    )
+    builder.Connect(
+        to_geometry.geometry_pose_output, scene_graph.get_source_pose_port(source_id)
+    )
+    if X_WP_output_port is not None:
+        builder.Connect(X_WP_output_port, to_geometry.X_WP_input)
+
+    core = RenderCameraCore(
+        RENDERER_NAME,
+        config.camera_info(),
+        ClippingRange(0.01, 10.0),
+        RigidTransform(),
+    )
+    sensor = builder.AddNamedSystem(
+        "camera_sensor",
+        RgbdSensor(
+            frame_id,
+            config.X_PC_transform(),
+            ColorRenderCamera(core, False),
+            DepthRenderCamera(core, DepthRange(0.011, 9.99)),
+        ),
+    )
+    builder.Connect(
+        scene_graph.get_query_output_port(), sensor.query_object_input_port()
+    )
+    k = config.intrinsics
+    hold = builder.AddNamedSystem(
+        "camera_frame_hold",
+        ZeroOrderHold(
+            config.period_s, AbstractValue.Make(ImageRgba8U(k.width, k.height))
+        ),
+    )
+    builder.Connect(sensor.color_image_output_port(), hold.get_input_port())
+    return hold.get_output_port()
+
+
+__all__ = [
+    "CameraConfig",
+    "GeometricCamera",
+    "IntrinsicsConfig",
+    "PlatformPoseToGeometry",
+    "PoseConfig",
+    "add_rendered_camera",
+    "project_tag_corners",
+    "tag_in_view",
+]

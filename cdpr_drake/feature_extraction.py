@@ -1,0 +1,167 @@
+"""The FeatureExtraction block of the paper's Fig. 4: AprilTag detection,
+PnP, and the 2½D features (cdpr_drake.features)."""
+
+import cv2
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
+
+from cdpr_drake.camera import CameraConfig
+from cdpr_drake.errors import ConfigError
+from cdpr_drake.features import features_from_pose
+from cdpr_drake.tag import tag_corners_T, tag_dictionary
+
+
+def make_detector() -> cv2.aruco.ArucoDetector:
+    """ArUco's detector for AprilTag 36h11 with sub-pixel corner refinement."""
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    return cv2.aruco.ArucoDetector(tag_dictionary(), params)
+
+
+def detect_tag_corners(detector, image_gray: np.ndarray, tag_id: int):
+    """The 4 corners (4×2 px, ArUco's order) of tag `tag_id`, or None."""
+    corners, ids, _ = detector.detectMarkers(image_gray)
+    if ids is None:
+        return None
+    for c, i in zip(corners, ids.reshape(-1), strict=True):
+        if i == tag_id:
+            return c.reshape(4, 2).astype(float)
+    return None
+
+
+def tag_pose_from_corners(corners_px, K: np.ndarray, tag_size: float):
+    """X_CT from the 4 corners by solvePnP (SOLVEPNP_IPPE_SQUARE), or None."""
+    ok, rvec, tvec = cv2.solvePnP(
+        tag_corners_T(tag_size),
+        np.asarray(corners_px, dtype=float).reshape(4, 1, 2),
+        K,
+        None,
+        flags=cv2.SOLVEPNP_IPPE_SQUARE,
+    )
+    if not ok:
+        return None
+    R, _ = cv2.Rodrigues(rvec)
+    return RigidTransform(RotationMatrix(R), tvec.reshape(3))
+
+
+# Layout of the discrete state.
+_S, _Z, _TU, _O, _VIS, _X = (
+    slice(0, 6),
+    slice(6, 7),
+    slice(7, 10),
+    slice(10, 12),
+    slice(12, 13),
+    slice(13, 25),
+)
+
+
+class FeatureExtraction(LeafSystem):
+    """Detects the tag, estimates its pose and computes the 2½D features.
+
+    Input ports, by `source`:
+      "image": rgb_image (abstract ImageRgba8U), e.g. from
+        camera.add_rendered_camera. The tag is found by
+        cv2.aruco.ArucoDetector (AprilTag 36h11, sub-pixel refinement).
+      "corners": corners_px (8, ArUco's corner order) and corners_visible
+        (1), from camera.GeometricCamera.
+    Output ports (all from the discrete state, no direct feedthrough):
+      features (6): s = [p_CdC, x_o, y_o, θu_z]
+      depth (1): Z = p_CT.z
+      theta_u_CdC (3): θu of R_CdC
+      image_point (2): (x_o, y_o), normalised
+      visible (1): 1.0 if the tag was found in the last frame, else 0.0
+      X_CT (abstract RigidTransform): the tag pose in the camera
+
+    Rate: periodic, at the camera period (and at initialisation).
+
+    Equations: X_CT = solvePnP(IPPE_SQUARE) of the four corners with the
+    known tag size; X_CdC = X_CdT · X_CT⁻¹; s as in cdpr_drake.features.
+    When the tag is not found the last values are held and visible = 0.
+    Before the first detection the outputs are those of X_CT = X_CdT (s = s*,
+    so a servo law that ignores `visible` commands nothing).
+    """
+
+    def __init__(self, config: CameraConfig, source: str | None = None):
+        super().__init__()
+        config.validate()
+        if source is None:
+            source = "image" if config.mode == "rendered" else "corners"
+        if source not in ("image", "corners"):
+            raise ConfigError(
+                f"FeatureExtraction source: expected 'image' or 'corners', "
+                f"got {source!r}"
+            )
+        self.source = source
+        self._K = config.K()
+        self._tag_size = config.tag_size_m
+        self._tag_id = config.tag_id
+        self._X_CdT = config.X_CdT_transform()
+        if source == "image":
+            self._detector = make_detector()
+            k = config.intrinsics
+            self.rgb_image_input = self.DeclareAbstractInputPort(
+                "rgb_image", AbstractValue.Make(ImageRgba8U(k.width, k.height))
+            )
+        else:
+            self.corners_input = self.DeclareVectorInputPort("corners_px", 8)
+            self.corners_visible_input = self.DeclareVectorInputPort(
+                "corners_visible", 1
+            )
+
+        self._state = self.DeclareDiscreteState(self._state_vector(self._X_CdT, 0.0))
+        ticket = {self.discrete_state_ticket(self._state)}
+        self.features_output = self._declare_slice("features", _S, ticket)
+        self.depth_output = self._declare_slice("depth", _Z, ticket)
+        self.theta_u_output = self._declare_slice("theta_u_CdC", _TU, ticket)
+        self.image_point_output = self._declare_slice("image_point", _O, ticket)
+        self.visible_output = self._declare_slice("visible", _VIS, ticket)
+        self.X_CT_output = self.DeclareAbstractOutputPort(
+            "X_CT",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_X_CT,
+            ticket,
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+
+    def _declare_slice(self, name, sl, ticket):
+        size = sl.stop - sl.start
+
+        def calc(context, output):
+            output.SetFromVector(context.get_discrete_state(self._state).value()[sl])
+
+        return self.DeclareVectorOutputPort(name, size, calc, ticket)
+
+    def _state_vector(self, X_CT: RigidTransform, visible: float) -> np.ndarray:
+        s, Z, tu = features_from_pose(X_CT, self._X_CdT)
+        return np.concatenate(
+            [s, [Z], tu, s[3:5], [visible], X_CT.GetAsMatrix34().reshape(-1)]
+        )
+
+    def corners(self, context):
+        """The tag corners (4×2 px) in the current input, or None."""
+        if self.source == "corners":
+            if self.corners_visible_input.Eval(context)[0] < 0.5:
+                return None
+            return self.corners_input.Eval(context).reshape(4, 2)
+        image = self.rgb_image_input.Eval(context)
+        gray = cv2.cvtColor(image.data, cv2.COLOR_RGBA2GRAY)
+        return detect_tag_corners(self._detector, gray, self._tag_id)
+
+    def _update(self, context, discrete_state):
+        x = discrete_state.get_mutable_vector(self._state)
+        corners = self.corners(context)
+        X_CT = None
+        if corners is not None:
+            X_CT = tag_pose_from_corners(corners, self._K, self._tag_size)
+        if X_CT is None or X_CT.translation()[2] <= 0.0:
+            x.SetAtIndex(_VIS.start, 0.0)  # hold the rest
+            return
+        x.SetFromVector(self._state_vector(X_CT, 1.0))
+
+    def _calc_X_CT(self, context, output):
+        X = context.get_discrete_state(self._state).value()[_X].reshape(3, 4)
+        output.set_value(RigidTransform(X))
