@@ -16,9 +16,9 @@ from pydrake.common.yaml import yaml_load, yaml_load_typed
 from cdpr_drake.errors import ConfigError
 
 
-def load_yaml(schema, text: str, where: str):
-    """Loads `text` into the dataclass `schema`; bad input raises ConfigError
-    whose message starts with the dotted field name."""
+def load_yaml(schema, text: str, where: str, defaults=None):
+    """Loads `text` into the dataclass `schema` (over `defaults`, if given);
+    bad input raises ConfigError whose message starts with the field name."""
     try:
         raw = yaml_load(data=text)
     except Exception as e:
@@ -29,7 +29,9 @@ def load_yaml(schema, text: str, where: str):
     if problem:
         raise ConfigError(problem)
     try:
-        return yaml_load_typed(schema=schema, data=text)
+        if defaults is None:
+            return yaml_load_typed(schema=schema, data=text)
+        return yaml_load_typed(schema=schema, data=text, defaults=defaults)
     except Exception as e:  # Drake raises RuntimeError with its own wording.
         raise ConfigError(f"{where}: {_one_line(e)}") from None
 

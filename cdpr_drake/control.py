@@ -46,6 +46,12 @@ def _positive(value, field: str) -> float:
     return float(value)
 
 
+def _non_negative(value, field: str) -> float:
+    if value == 0:
+        return 0.0
+    return _positive(value, field)
+
+
 def _rigid_transform(value, field: str) -> RigidTransform:
     if not isinstance(value, RigidTransform):
         raise ConfigError(
@@ -130,6 +136,9 @@ class VisualServoLaw(LeafSystem):
     which then replaces lambda_gain. While the target is not visible the
     output is zero, which stops the winches (Fig. 4 has no other fallback).
 
+    `offset` delays the updates to t = offset + k · period, to model the
+    processing latency after the camera's exposure (closed_loop.py).
+
     The twist is computed from the inputs at the update and held in discrete
     state, so the output has no direct feedthrough: this is the sampled
     controller, and it breaks the camera → controller → plant loop. The state
@@ -142,9 +151,11 @@ class VisualServoLaw(LeafSystem):
         lambda_gain: float,
         s_desired,
         adaptive: AdaptiveGain | None = None,
+        offset: float = 0.0,
     ):
         super().__init__()
         self._period = _positive(period, "period")
+        self._offset = _non_negative(offset, "offset")
         self._lambda = _positive(lambda_gain, "lambda_gain")
         s_star = np.asarray(s_desired, dtype=float)
         if s_star.shape != (6,) or not np.all(np.isfinite(s_star)):
@@ -163,7 +174,7 @@ class VisualServoLaw(LeafSystem):
         self.visible_input = self.DeclareVectorInputPort("visible", 1)
         self._V_index = self.DeclareDiscreteState(6)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=0.0, update=self._update
+            period_sec=self._period, offset_sec=self._offset, update=self._update
         )
         self.V_C_C_output = self.DeclareStateOutputPort("V_C_C", self._V_index)
 
@@ -356,10 +367,15 @@ class PoseEstimator(LeafSystem):
     """
 
     def __init__(
-        self, period: float, X_WP0: RigidTransform, with_correction: bool = False
+        self,
+        period: float,
+        X_WP0: RigidTransform,
+        with_correction: bool = False,
+        offset: float = 0.0,
     ):
         super().__init__()
         self._period = _positive(period, "period")
+        self._offset = _non_negative(offset, "offset")
         X_WP0 = _rigid_transform(X_WP0, "X_WP0")
         q0 = X_WP0.rotation().ToQuaternion().wxyz()
         self._quat_index = self.DeclareDiscreteState(q0)
@@ -378,7 +394,7 @@ class PoseEstimator(LeafSystem):
             self.X_WP_correction_input = None
             self.correction_valid_input = None
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=0.0, update=self._update
+            period_sec=self._period, offset_sec=self._offset, update=self._update
         )
         self.X_WP_hat_output = self.DeclareAbstractOutputPort(
             "X_WP_hat",

@@ -62,6 +62,7 @@ class TensionCorrection(LeafSystem):
         tau_threshold: float,
         k_c: float,
         enabled: bool = True,
+        offset: float = 0.0,
     ):
         super().__init__()
         period = _finite(period, "period")
@@ -79,6 +80,9 @@ class TensionCorrection(LeafSystem):
         self._k_c = _finite(k_c, "k_c")
         if self._k_c < 0:
             raise ConfigError(f"k_c: expected a non-negative number, got {k_c}")
+        offset = _finite(offset, "offset")
+        if offset < 0:
+            raise ConfigError(f"offset: expected a number ≥ 0, got {offset}")
         self._period = period
         self._enabled = bool(enabled)
         m = int(num_cables)
@@ -87,7 +91,7 @@ class TensionCorrection(LeafSystem):
         self._correction_index = self.DeclareDiscreteState(m)
         if self._enabled:
             self.DeclarePeriodicDiscreteUpdateEvent(
-                period_sec=period, offset_sec=0.0, update=self._update
+                period_sec=period, offset_sec=offset, update=self._update
             )
         self.cable_velocity_correction_output = self.DeclareStateOutputPort(
             "cable_velocity_correction", self._correction_index
