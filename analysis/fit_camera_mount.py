@@ -24,6 +24,8 @@ Result (python -m analysis.fit_camera_mount):
   X_PC = [-0.1254, 0.1172, -0.0518 m; -179.62, -1.42, -179.03 deg]
   X_WT = [-0.0848, 0.0882, 0 m; 0, 0, -1.71 deg]
   X_CT0: 0.6 mm, 3.1°;  X_CT*: 0.8 mm, 3.8°;  o0: 0.0029;  o*: 0.0077
+  X_CdT (default desired tag pose) = X_CT at X_WP* =
+         [-0.1393, 0.1149, 0.3502 m; -178.79, -22.27, 148.71 deg]
 The mount is 5 cm below the platform's centre, off one corner of the
 0.18 × 0.17 m platform (a bracket), optical axis 1.5° from straight down.
 
@@ -196,6 +198,7 @@ def main(argv=None) -> int:
     print("Fitted (tag on the floor, z = 0, face up):")
     print(f"  X_PC: {_format_pose(X_PC)}")
     print(f"  X_WT: {_format_pose(X_WT)}")
+    print(f"  X_CdT = X_CT at X_WP*: {_format_pose((X_WPd @ X_PC).inverse() @ X_WT)}")
     print("Residuals, model − paper:")
     for name, (dp, dth, do) in zip(
         ("initial", "desired"), pose_errors(X_PC, X_WT), strict=True

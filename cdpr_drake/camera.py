@@ -89,7 +89,9 @@ class CameraConfig:
     view) and the 8 cm tag keep the four corners at least 40 px inside the
     image along the ideal 2½D VS path from X_WP0 to X_WP* (checked by that
     script and the tests), with the tag 90-120 px wide for an accurate PnP.
-    X_CdT, the desired tag pose in the camera, is the paper's X_CT*.
+    X_CdT, the desired tag pose in the camera, is the fitted model's X_CT at
+    the paper's X_WP*, so that the servo ends at X_WP* (where the paper's
+    cable-slack transfer happens).
 
     mode: "geometric" (projected corners) or "rendered" (RenderEngineVtk).
     period_s: the camera's frame period (25 Hz in the paper).
@@ -113,10 +115,12 @@ class CameraConfig:
             xyz=[-0.0848, 0.0882, 0.0], rxyz_deg=[0.0, 0.0, -1.706]
         )
     )
-    # The paper's desired tag pose in the camera, X_CT* (Sec. IV).
+    # From analysis/fit_camera_mount.py: X_CT at the paper's X_WP* with the
+    # fitted X_PC, X_WT (the paper's X_CT* = [-0.14, 0.115, 0.35; 178, -20,
+    # 147] is 0.8 mm / 3.8° away, and would end the servo 3 cm off X_WP*).
     X_CdT: PoseConfig = dataclasses.field(
         default_factory=lambda: PoseConfig(
-            xyz=[-0.14, 0.115, 0.35], rxyz_deg=[178.0, -20.0, 147.0]
+            xyz=[-0.1393, 0.1149, 0.3502], rxyz_deg=[-178.791, -22.267, 148.710]
         )
     )
     tag_id: int = 0
@@ -202,8 +206,12 @@ class GeometricCamera(LeafSystem):
         four corners are inside the image, else 0.0.
 
     Rate: a frame is taken at t = k · period (and at initialisation) and held
-    until the next one; the outputs come from that discrete state (no direct
-    feedthrough), like a real camera's last exposed frame.
+    until the next one; the outputs come from that state (no direct
+    feedthrough). The frame is taken by an unrestricted update, which Drake's
+    Simulator applies before the discrete updates of the same time, so a
+    FeatureExtraction at the same rate processes the frame of the same tick,
+    exactly as with the rendered camera's ZeroOrderHold of the image (an
+    abstract, hence unrestricted, update too).
 
     Equation: X_CT = (X_WP · X_PC)⁻¹ · X_WT, u = fx X/Z + cx, v = fy Y/Z + cy
     for each corner (X, Y, Z) in C, plus N(0, σ²) noise per coordinate drawn
@@ -237,15 +245,15 @@ class GeometricCamera(LeafSystem):
         self.visible_output = self.DeclareVectorOutputPort(
             "visible", 1, self._calc_visible, {self.discrete_state_ticket(self._state)}
         )
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
-        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
 
     def X_CT(self, X_WP: RigidTransform) -> RigidTransform:
         return (X_WP @ self._X_PC).inverse() @ self._X_WT
 
-    def _update(self, context, discrete_state):
+    def _update(self, context, state):
         X_CT = self.X_CT(self.X_WP_input.Eval(context))
-        x = discrete_state.get_mutable_vector(self._state)
+        x = state.get_mutable_discrete_state().get_mutable_vector(self._state)
         if not tag_in_view(X_CT, self._K, self._width, self._height, self._tag_size):
             x.SetAtIndex(8, 0.0)
             return
@@ -290,6 +298,7 @@ class PlatformPoseToGeometry(LeafSystem):
 
 
 RENDERER_NAME = "cdpr_vtk"
+VTK_PRINCIPAL_POINT_SHIFT_PX = 0.5
 
 
 def add_rendered_camera(
@@ -309,8 +318,10 @@ def add_rendered_camera(
 
     Rendering happens only at the camera rate: the sensor renders on demand
     and only the hold's periodic update pulls its image, so a frame is
-    exposed at t = k · period and held; FeatureExtraction, at the same rate,
-    processes the frame exposed at the previous tick, as GeometricCamera's.
+    exposed at t = k · period and held. The hold's update is an unrestricted
+    one, applied before the discrete updates of the same time, so a
+    FeatureExtraction at the same rate processes the frame of the same tick
+    (as with GeometricCamera).
     Only the colour image is held (the depth and label images are never
     rendered unless someone evaluates those sensor ports).
     """
@@ -354,9 +365,22 @@ def add_rendered_camera(
     if X_WP_output_port is not None:
         builder.Connect(X_WP_output_port, to_geometry.X_WP_input)
 
+    k = config.intrinsics
+    # RenderEngineVtk draws the principal point half a pixel up and left of
+    # CameraInfo's documented pixel-centre convention (measured here: ArUco
+    # corners of rendered tags were off by (−0.5, −0.5) px on every pose);
+    # the shift makes the rendered images follow OpenCV's convention.
+    info = CameraInfo(
+        k.width,
+        k.height,
+        k.fx,
+        k.fy,
+        k.cx + VTK_PRINCIPAL_POINT_SHIFT_PX,
+        k.cy + VTK_PRINCIPAL_POINT_SHIFT_PX,
+    )
     core = RenderCameraCore(
         RENDERER_NAME,
-        config.camera_info(),
+        info,
         ClippingRange(0.01, 10.0),
         RigidTransform(),
     )

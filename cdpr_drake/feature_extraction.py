@@ -18,6 +18,11 @@ def make_detector() -> cv2.aruco.ArucoDetector:
     """ArUco's detector for AprilTag 36h11 with sub-pixel corner refinement."""
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    # The edge of the white quiet zone against the darker floor is a
+    # candidate square too, nested 2 cells outside the black one; at the
+    # default 0.125 ArUco merges the two and keeps the wrong one (seen here
+    # at the desired pose).
+    params.minMarkerDistanceRate = 0.05
     return cv2.aruco.ArucoDetector(tag_dictionary(), params)
 
 
@@ -75,7 +80,9 @@ class FeatureExtraction(LeafSystem):
       visible (1): 1.0 if the tag was found in the last frame, else 0.0
       X_CT (abstract RigidTransform): the tag pose in the camera
 
-    Rate: periodic, at the camera period (and at initialisation).
+    Rate: periodic, at the camera period (and at initialisation), `offset`
+    seconds after the camera's exposures (processing latency; closed_loop.py
+    explains why a sampled chain needs it).
 
     Equations: X_CT = solvePnP(IPPE_SQUARE) of the four corners with the
     known tag size; X_CdC = X_CdT · X_CT⁻¹; s as in cdpr_drake.features.
@@ -84,8 +91,12 @@ class FeatureExtraction(LeafSystem):
     so a servo law that ignores `visible` commands nothing).
     """
 
-    def __init__(self, config: CameraConfig, source: str | None = None):
+    def __init__(
+        self, config: CameraConfig, source: str | None = None, offset: float = 0.0
+    ):
         super().__init__()
+        if not offset >= 0:
+            raise ConfigError(f"offset: expected a number ≥ 0, got {offset}")
         config.validate()
         if source is None:
             source = "image" if config.mode == "rendered" else "corners"
@@ -124,7 +135,7 @@ class FeatureExtraction(LeafSystem):
             self._calc_X_CT,
             ticket,
         )
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, offset, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
 
     def _declare_slice(self, name, sl, ticket):

@@ -6,8 +6,7 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from cdpr_drake.camera import CameraConfig, GeometricCamera, project_tag_corners
 from cdpr_drake.errors import ConfigError
@@ -103,24 +102,41 @@ def test_lost_tag_holds_the_features_and_clears_visible():
     )
 
 
+class MovingPlatform(LeafSystem):
+    """X_WP(t) = X_WP0 moved by v·t in W."""
+
+    def __init__(self, v_W):
+        super().__init__()
+        self.v_W = np.asarray(v_W, dtype=float)
+        self.DeclareAbstractOutputPort(
+            "X_WP", lambda: AbstractValue.Make(RigidTransform()), self._calc
+        )
+
+    def X_WP(self, t):
+        return RigidTransform(self.v_W * t) @ X_WP0
+
+    def _calc(self, context, output):
+        output.set_value(self.X_WP(context.get_time()))
+
+
 def test_in_a_diagram_with_the_geometric_camera():
     """Camera → FeatureExtraction at 25 Hz: the features are those of the
-    true pose, one camera frame late (the platform is still here)."""
+    true pose at the last tick (the camera's frame is taken before
+    FeatureExtraction's update of the same tick)."""
     builder = DiagramBuilder()
-    pose = builder.AddSystem(ConstantValueSource(_abstract(X_WP0)))
+    platform = builder.AddSystem(MovingPlatform([0.05, -0.02, 0.01]))
     camera = builder.AddNamedSystem("camera", GeometricCamera(CONFIG))
     fe = builder.AddNamedSystem("feature_extraction", FeatureExtraction(CONFIG))
-    builder.Connect(pose.get_output_port(), camera.X_WP_input)
+    builder.Connect(platform.get_output_port(), camera.X_WP_input)
     builder.Connect(camera.corners_output, fe.corners_input)
     builder.Connect(camera.visible_output, fe.corners_visible_input)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    simulator.AdvanceTo(0.1)
+    simulator = Simulator(builder.Build())
     context = fe.GetMyContextFromRoot(simulator.get_context())
-    s, _, _ = features_from_pose(X_CT_TRUE, CONFIG.X_CdT_transform())
-    np.testing.assert_allclose(fe.features_output.Eval(context), s, atol=1e-6)
+    simulator.Initialize()
     assert fe.visible_output.Eval(context)[0] == 1.0
-
-
-def _abstract(value):
-    return AbstractValue.Make(RigidTransform(value))
+    simulator.AdvanceTo(0.1)  # last tick at t = 0.08
+    X_CT = (platform.X_WP(0.08) @ CONFIG.X_PC_transform()).inverse() @ (
+        CONFIG.X_WT_transform()
+    )
+    s, _, _ = features_from_pose(X_CT, CONFIG.X_CdT_transform())
+    np.testing.assert_allclose(fe.features_output.Eval(context), s, atol=1e-6)
