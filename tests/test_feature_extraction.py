@@ -140,3 +140,12 @@ def test_in_a_diagram_with_the_geometric_camera():
     )
     s, _, _ = features_from_pose(X_CT, CONFIG.X_CdT_transform())
     np.testing.assert_allclose(fe.features_output.Eval(context), s, atol=1e-6)
+
+
+def test_offset_delays_the_update():
+    fe = FeatureExtraction(CONFIG, offset=0.01)
+    attribute = fe.GetUniquePeriodicDiscreteUpdateAttribute()
+    assert attribute.period_sec() == CONFIG.period_s
+    assert attribute.offset_sec() == 0.01
+    with pytest.raises(ConfigError, match="offset"):
+        FeatureExtraction(CONFIG, offset=-1.0)
