@@ -1,0 +1,478 @@
+"""The paper's Fig. 4 as one Drake Diagram: 2½D visual servoing of the CDPR
+with the tension correction algorithm, discrete controller, continuous plant.
+
+`make_diagram(scenario)` is a plain function (manipulation/station.py style)
+that adds every block with the name it has in Fig. 4 and returns the diagram
+and handles; `run(scenario, out)` builds, simulates and writes the run
+directory (hardware_sim.py style).
+
+Timing. The controller is sampled at T = 1 / control_rate_hz. At t_k = k T
+the camera exposes a frame; FeatureExtraction processes it at t_k + latency/2
+and the VisualServoLaw and the PoseEstimator update at t_k + latency, so the
+command computed from the frame of t_k is applied from t_k + latency until
+the next one (a zero-order hold). Drake evaluates all discrete updates of one
+instant from the state before that instant, so without these offsets each
+sampled stage would add a whole period of delay. The tension sensors sample
+at the TCA rate and the TCA updates latency/2 after them. The VS and TCA
+outputs are both held, so their sum into the winches is held too.
+"""
+
+import dataclasses
+import time
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput
+
+from cdpr_drake.camera import GeometricCamera, add_rendered_camera
+from cdpr_drake.control import (
+    Adjoint,
+    CableJacobian,
+    PoseEstimator,
+    VisualServoLaw,
+    adjoint_matrix,
+    rotation_from_theta_u,
+)
+from cdpr_drake.feature_extraction import FeatureExtraction
+from cdpr_drake.features import features_from_pose, interaction_matrix
+from cdpr_drake.kinematics import (
+    GRAVITY_W,
+    jacobian,
+    pretensioned_lengths,
+)
+from cdpr_drake.plant import CablePlant
+from cdpr_drake.robot import Robot
+from cdpr_drake.runlog import RunDirectory, advance
+from cdpr_drake.scenario import Models, Scenario, make_models
+from cdpr_drake.sensors import TensionSensors
+from cdpr_drake.stability import stability_matrix, stability_min_eig
+from cdpr_drake.tca import TensionCorrection
+from cdpr_drake.winches import Winches
+
+
+class StabilityMonitor(LeafSystem):
+    """The stability criterion of eq. 10, evaluated online for the logs.
+
+    Input ports:
+      X_WP (RigidTransform): true platform pose (plant).
+      X_WP_hat (RigidTransform): estimated pose (PoseEstimator).
+      features (6), depth (1), theta_u_CdC (3): measured features.
+      tension_measured (m): measured tensions, for the taut mask.
+    Output port:
+      stability (2): [smallest eigenvalue of the symmetric part of Π,
+        number of cables with measured tension ≥ τ_t].
+
+    Π = L_s A_d⁻¹ A⁺ Â Â_d L̂_s⁻¹ with the true L_s, A_d, A (true features from
+    the true camera pose, true mount, true robot) and the estimated ones
+    (measured features, nominal mount, nominal robot at X̂_WP); rows of cables
+    below τ_t are removed from A and Â (paper Sec. III). Computed only when
+    evaluated, i.e. by the logger.
+    """
+
+    def __init__(self, models: Models, scenario: Scenario):
+        super().__init__()
+        self._models = models
+        self._X_WT = scenario.camera.X_WT_transform()
+        self._X_CdT = scenario.camera.X_CdT_transform()
+        self._A_d = adjoint_matrix(models.true_X_PC)
+        self._A_d_hat = adjoint_matrix(models.nominal_X_PC)
+        self._tau_t = scenario.tca.tau_threshold_N
+        m = models.true_robot.num_cables
+        rt = AbstractValue.Make(RigidTransform())
+        self.X_WP_input = self.DeclareAbstractInputPort("X_WP", rt)
+        self.X_WP_hat_input = self.DeclareAbstractInputPort("X_WP_hat", rt.Clone())
+        self.features_input = self.DeclareVectorInputPort("features", 6)
+        self.depth_input = self.DeclareVectorInputPort("depth", 1)
+        self.theta_u_CdC_input = self.DeclareVectorInputPort("theta_u_CdC", 3)
+        self.tension_measured_input = self.DeclareVectorInputPort("tension_measured", m)
+        self.stability_output = self.DeclareVectorOutputPort("stability", 2, self._calc)
+
+    def criterion(self, X_WP, X_WP_hat, s, Z, tu, tau_m) -> tuple[float, int]:
+        X_CT = self._models.true_X_PC.inverse() @ X_WP.inverse() @ self._X_WT
+        s_true, Z_true, tu_true = features_from_pose(X_CT, self._X_CdT)
+        L_s = interaction_matrix(
+            rotation_from_theta_u(tu_true), s_true[3], s_true[4], Z_true
+        )
+        L_s_hat = interaction_matrix(rotation_from_theta_u(tu), s[3], s[4], Z)
+        A = jacobian(self._models.true_robot, X_WP)
+        A_hat = jacobian(self._models.nominal_robot, X_WP_hat)
+        taut = np.asarray(tau_m) >= self._tau_t
+        Pi = stability_matrix(L_s, self._A_d, A, A_hat, self._A_d_hat, L_s_hat, taut)
+        return stability_min_eig(Pi), int(taut.sum())
+
+    def _calc(self, context, output):
+        min_eig, n_taut = self.criterion(
+            self.X_WP_input.Eval(context),
+            self.X_WP_hat_input.Eval(context),
+            self.features_input.Eval(context),
+            self.depth_input.Eval(context)[0],
+            self.theta_u_CdC_input.Eval(context),
+            self.tension_measured_input.Eval(context),
+        )
+        output.SetFromVector([min_eig, n_taut])
+
+
+@dataclasses.dataclass
+class Handles:
+    """The systems and loggers that callers of make_diagram read."""
+
+    plant: CablePlant
+    winches: Winches
+    sensors: TensionSensors
+    feature_extraction: FeatureExtraction
+    law: VisualServoLaw
+    estimator: PoseEstimator
+    tca: TensionCorrection
+    monitor: StabilityMonitor
+    loggers: dict
+    models: Models
+    s_desired: np.ndarray
+    initial_lengths: np.ndarray
+
+
+def initial_lengths(scenario: Scenario, robot: Robot) -> np.ndarray:
+    """Every cable pretensioned at the initial pose (static solution), then
+    the slack cables lengthened by slack_m (paper Sec. IV-B)."""
+    X_WP0 = scenario.initial_pose.to_rigid_transform("initial_pose")
+    l, _ = pretensioned_lengths(robot, X_WP0, tau_min=scenario.pretension_min_N)
+    for c in scenario.slack_cables:
+        if not 1 <= c <= robot.num_cables:
+            from cdpr_drake.errors import ConfigError
+
+            raise ConfigError(
+                f"slack_cables: expected cable numbers 1 to {robot.num_cables}, got {c}"
+            )
+        l[c - 1] += scenario.slack_m
+    return l
+
+
+def settled_state(scenario: Scenario, robot: Robot, lengths) -> np.ndarray:
+    """The plant state after settling for settle_s at fixed lengths from the
+    initial pose, so a run starts at rest on the cables that hold it."""
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(CablePlant(robot))
+    source = builder.AddSystem(ConstantVectorSource(np.asarray(lengths)))
+    builder.Connect(source.get_output_port(), plant.cable_length_input)
+    simulator = Simulator(builder.Build())
+    ApplySimulatorConfig(scenario.simulator, simulator)
+    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    plant.set_state(context, scenario.initial_pose.to_rigid_transform())
+    simulator.AdvanceTo(scenario.settle_s)
+    x = context.get_continuous_state_vector().CopyToVector()
+    x[7:] = 0.0  # what is left of the settling motion is below a µm/s
+    return x
+
+
+def desired_features(scenario: Scenario) -> np.ndarray:
+    """s* = [0, 0, 0, x*, y*, 0]: the features of the desired tag pose."""
+    X_CdT = scenario.camera.X_CdT_transform()
+    s, _, _ = features_from_pose(X_CdT, X_CdT)
+    return s
+
+
+def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None):
+    """Builds Fig. 4 from a scenario. Returns (diagram, Handles)."""
+    scenario.validate()
+    models = models or make_models(scenario)
+    robot, nominal = models.true_robot, models.nominal_robot
+    m = robot.num_cables
+    T = scenario.control_period
+    latency = scenario.latency_s
+    X_WP0 = scenario.initial_pose.to_rigid_transform("initial_pose")
+    lengths0 = initial_lengths(scenario, robot)
+    s_star = desired_features(scenario)
+
+    true_camera = dataclasses.replace(scenario.camera, period_s=T)
+    true_camera.X_PC = _pose_config(models.true_X_PC)
+    if scenario.ideal:
+        true_camera.pixel_noise_std_px = 0.0
+    nominal_camera = dataclasses.replace(scenario.camera, period_s=T)
+
+    builder = DiagramBuilder()
+    plant = builder.AddNamedSystem("CablePlant", CablePlant(robot))
+    winches = builder.AddNamedSystem(
+        "Winches", Winches.from_robot(robot, initial_lengths=lengths0)
+    )
+    sensors = builder.AddNamedSystem(
+        "TensionSensors",
+        TensionSensors.from_robot(
+            robot, period=scenario.tca_period, seed=scenario.seed, ideal=scenario.ideal
+        ),
+    )
+    if true_camera.mode == "rendered":
+        image = add_rendered_camera(builder, plant.X_WP_output, true_camera)
+        features = builder.AddNamedSystem(
+            "FeatureExtraction",
+            FeatureExtraction(nominal_camera, source="image", offset=latency / 2),
+        )
+        builder.Connect(image, features.rgb_image_input)
+    else:
+        camera = builder.AddNamedSystem("Camera", GeometricCamera(true_camera))
+        builder.Connect(plant.X_WP_output, camera.X_WP_input)
+        features = builder.AddNamedSystem(
+            "FeatureExtraction",
+            FeatureExtraction(nominal_camera, source="corners", offset=latency / 2),
+        )
+        builder.Connect(camera.corners_output, features.corners_input)
+        builder.Connect(camera.visible_output, features.corners_visible_input)
+    law = builder.AddNamedSystem(
+        "VisualServoLaw",
+        VisualServoLaw(
+            T, scenario.lambda_gain, s_star, scenario.adaptive, offset=latency
+        ),
+    )
+    adjoint = builder.AddNamedSystem("Adjoint", Adjoint(models.nominal_X_PC))
+    jac = builder.AddNamedSystem("CableJacobian", CableJacobian(nominal))
+    estimator = builder.AddNamedSystem(
+        "PoseEstimator", PoseEstimator(T, X_WP0, offset=latency)
+    )
+    tca = builder.AddNamedSystem(
+        "TensionCorrection",
+        TensionCorrection(
+            scenario.tca_period,
+            m,
+            scenario.tca.tau_threshold_N,
+            scenario.tca.k_c,
+            enabled=scenario.tca.enabled,
+            offset=latency / 2,
+        ),
+    )
+    adder = builder.AddNamedSystem("VS+TCA", Adder(2, m))
+    monitor = builder.AddNamedSystem(
+        "StabilityMonitor", StabilityMonitor(models, scenario)
+    )
+
+    for name in ("features", "depth", "theta_u_CdC", "visible"):
+        builder.Connect(features.GetOutputPort(name), law.GetInputPort(name))
+    builder.Connect(law.V_C_C_output, adjoint.V_C_C_input)
+    builder.Connect(adjoint.V_P_P_output, jac.V_P_P_input)
+    builder.Connect(adjoint.V_P_P_output, estimator.V_P_P_input)
+    builder.Connect(estimator.X_WP_hat_output, jac.X_WP_hat_input)
+    builder.Connect(plant.tension_output, sensors.tension_true_input)
+    builder.Connect(sensors.tension_measured_output, tca.tension_measured_input)
+    builder.Connect(jac.cable_velocity_output, adder.get_input_port(0))
+    builder.Connect(tca.cable_velocity_correction_output, adder.get_input_port(1))
+    builder.Connect(adder.get_output_port(), winches.cable_velocity_command_input)
+    builder.Connect(winches.cable_length_output, plant.cable_length_input)
+    builder.Connect(plant.X_WP_output, monitor.X_WP_input)
+    builder.Connect(estimator.X_WP_hat_output, monitor.X_WP_hat_input)
+    for name in ("features", "depth", "theta_u_CdC"):
+        builder.Connect(features.GetOutputPort(name), monitor.GetInputPort(name))
+    builder.Connect(sensors.tension_measured_output, monitor.tension_measured_input)
+
+    period = scenario.log_period
+    log = {
+        "cable_length": winches.cable_length_output,
+        "cable_velocity": winches.cable_velocity_output,
+        "cable_velocity_vs": jac.cable_velocity_output,
+        "cable_velocity_tca": tca.cable_velocity_correction_output,
+        "tension_true": plant.tension_output,
+        "tension_measured": sensors.tension_measured_output,
+        "state": plant.state_output,
+        "p_WP_hat": estimator.p_WP_hat_output,
+        "quat_WP_hat": estimator.quat_WP_hat_output,
+        "features": features.features_output,
+        "image_point": features.image_point_output,
+        "target_visible": features.visible_output,
+        "stability": monitor.stability_output,
+    }
+    loggers = {k: LogVectorOutput(port, builder, period) for k, port in log.items()}
+    for logger, name in zip(loggers.values(), loggers, strict=True):
+        logger.set_name(f"log_{name}")
+
+    if meshcat is not None:
+        from cdpr_drake.visualizer import add_visualizer
+
+        add_visualizer(
+            builder,
+            meshcat,
+            robot,
+            plant.X_WP_output,
+            plant.tension_output,
+            estimator.X_WP_hat_output,
+            tau_threshold=scenario.tca.tau_threshold_N,
+            X_WT=scenario.camera.X_WT_transform(),
+            X_PC=models.true_X_PC,
+            camera_intrinsics=scenario.camera.intrinsics,
+        )
+
+    diagram = builder.Build()
+    diagram.set_name(f"Fig4_{scenario.experiment}")
+    handles = Handles(
+        plant=plant,
+        winches=winches,
+        sensors=sensors,
+        feature_extraction=features,
+        law=law,
+        estimator=estimator,
+        tca=tca,
+        monitor=monitor,
+        loggers=loggers,
+        models=models,
+        s_desired=s_star,
+        initial_lengths=lengths0,
+    )
+    return diagram, handles
+
+
+def _pose_config(X: RigidTransform):
+    from cdpr_drake.camera import PoseConfig
+    from cdpr_drake.kinematics import xyz_rxyz_deg_from_pose
+
+    xyz, rxyz = xyz_rxyz_deg_from_pose(X)
+    return PoseConfig(xyz=xyz.tolist(), rxyz_deg=rxyz.tolist())
+
+
+class _Ending:
+    """The Simulator monitor that ends a run: converged, or failed. Checks
+    once per control period (it is called after every integrator step)."""
+
+    def __init__(self, scenario: Scenario, handles: Handles, diagram):
+        self.scenario = scenario
+        self.h = handles
+        self.diagram = diagram
+        self.next_check = 0.0
+        self.lost_since = None
+        self.converged_since = None
+        self.converged_at = None
+        self.failure = None
+        self.stopped_converged = False
+        self.max_tension = handles.models.true_robot.max_tension
+
+    def __call__(self, root_context):
+        t = root_context.get_time()
+        if t < self.next_check:
+            return EventStatus.DidNothing()
+        self.next_check = t + self.scenario.control_period
+        h, end = self.h, self.scenario.end
+        plant_context = h.plant.GetMyContextFromRoot(root_context)
+        x = plant_context.get_continuous_state_vector().CopyToVector()
+        if not np.all(np.isfinite(x)):
+            return self._fail("the platform state is not finite")
+        tau = h.plant.tension_output.Eval(plant_context)
+        if np.max(tau) > self.max_tension:
+            i = int(np.argmax(tau))
+            return self._fail(
+                f"the tension of C{i + 1} reached {tau[i]:.1f} N, above the "
+                f"cable's limit of {self.max_tension:g} N"
+            )
+        fe_context = h.feature_extraction.GetMyContextFromRoot(root_context)
+        visible = h.feature_extraction.visible_output.Eval(fe_context)[0] > 0.5
+        if not visible:
+            self.lost_since = t if self.lost_since is None else self.lost_since
+            if t - self.lost_since > end.target_lost_timeout_s:
+                return self._fail(
+                    f"the target was out of sight for more than "
+                    f"{end.target_lost_timeout_s:g} s (since t = "
+                    f"{self.lost_since:.2f} s)"
+                )
+        else:
+            self.lost_since = None
+        e = h.feature_extraction.features_output.Eval(fe_context) - h.s_desired
+        if visible and np.linalg.norm(e) < end.converged_tolerance:
+            if self.converged_since is None:
+                self.converged_since = t
+            if (
+                self.converged_at is None
+                and t - self.converged_since >= end.converged_hold_s
+            ):
+                self.converged_at = self.converged_since
+                if end.stop_when_converged:
+                    self.stopped_converged = True
+                    return EventStatus.ReachedTermination(None, "converged")
+        else:
+            self.converged_since = None
+            self.converged_at = None
+        return EventStatus.DidNothing()
+
+    def _fail(self, message):
+        self.failure = message
+        return EventStatus.Failed(None, message)
+
+
+def logged_signals(handles: Handles, root_context, s_desired) -> dict:
+    from cdpr_drake.plant_demo import state_signals
+
+    logs = {k: v.FindLog(root_context) for k, v in handles.loggers.items()}
+    state = logs.pop("state")
+    signals = state_signals(state.sample_times(), state.data().T)
+    n = len(signals["t"])
+    for name, log in logs.items():
+        signals[name] = log.data().T[:n]
+    stability = signals.pop("stability")
+    signals["stability_min_eig"] = stability[:, 0]
+    signals["n_taut"] = stability[:, 1].astype(int)
+    signals["target_visible"] = signals["target_visible"][:, 0] > 0.5
+    signals["features_desired"] = np.asarray(s_desired)
+    return signals
+
+
+def simulate(scenario: Scenario, meshcat=None, label=None):
+    """Builds and simulates a scenario; returns (signals, outcome dict)."""
+    diagram, h = make_diagram(scenario, meshcat=meshcat)
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator, simulator)
+    root = simulator.get_mutable_context()
+    x0 = settled_state(scenario, h.models.true_robot, h.initial_lengths)
+    h.plant.GetMyMutableContextFromRoot(root).SetContinuousState(x0)
+    ending = _Ending(scenario, h, diagram)
+    simulator.set_monitor(ending)
+    status, failure, wall = "ok", None, 0.0
+    if meshcat is not None:
+        meshcat.StartRecording(frames_per_second=25.0)
+    start = time.perf_counter()
+    try:
+        simulator.Initialize()
+        wall = advance(simulator, scenario.duration_s, label or scenario.experiment)
+    except KeyboardInterrupt:
+        status, failure = "interrupted", "interrupted by the user"
+    except RuntimeError as e:
+        status = "failed"
+        failure = ending.failure or " ".join(str(e).split())
+    wall = wall or (time.perf_counter() - start)
+    signals = logged_signals(h, root, h.s_desired)
+    outcome = {
+        "status": status,
+        "failure": failure,
+        "sim_time_s": root.get_time(),
+        "wall_time_s": wall,
+        "real_time_factor": root.get_time() / wall if wall > 0 else None,
+        "converged": ending.converged_at is not None,
+        "time_to_converge_s": ending.converged_at,
+        "num_derivative_evaluations": (
+            simulator.get_integrator().get_num_derivative_evaluations()
+        ),
+    }
+    return signals, outcome, h
+
+
+def run(scenario: Scenario, out, meshcat=None) -> RunDirectory:
+    """Simulates a scenario and writes its run directory."""
+    scenario.validate()
+    run_dir = RunDirectory(out, scenario.experiment, scenario.to_dict(), scenario.seed)
+    try:
+        models = make_models(scenario)
+        run_dir.meta.update(
+            robot=models.true_robot.to_meta(),
+            nominal_robot=models.nominal_robot.to_meta(),
+            gravity=GRAVITY_W.tolist(),
+            model_error_samples={
+                k: np.asarray(v).tolist() for k, v in models.samples.items()
+            },
+        )
+        run_dir.write_meta()
+        signals, outcome, _ = simulate(scenario, meshcat=meshcat)
+    except BaseException as e:
+        run_dir.finish(
+            "failed" if not isinstance(e, KeyboardInterrupt) else "interrupted",
+            " ".join(str(e).split()) or type(e).__name__,
+        )
+        raise
+    run_dir.write_signals(signals)
+    status = outcome.pop("status")
+    failure = outcome.pop("failure")
+    run_dir.finish(status, failure, **outcome)
+    return run_dir

@@ -1,0 +1,311 @@
+"""Scenarios: everything a closed-loop run needs, as one YAML-able dataclass
+(Drake's hardware_sim pattern). Experiments E1–E6 are data, not code: they
+ship as `cdpr_drake/scenarios/*.yaml` and differ only in their fields.
+"""
+
+import dataclasses
+import math
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.common.schema import (
+    Deterministic,
+    Gaussian,
+    ToDistribution,
+    Uniform,
+    UniformDiscrete,
+)
+from pydrake.common.yaml import yaml_dump_typed, yaml_load
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.analysis import SimulatorConfig
+
+from cdpr_drake.camera import CameraConfig, PoseConfig
+from cdpr_drake.config import load_yaml
+from cdpr_drake.control import AdaptiveGain
+from cdpr_drake.errors import ConfigError
+from cdpr_drake.robot import Robot, load_robot
+
+# A scalar distribution, as pydrake.common.schema.DistributionVariant in C++.
+Distribution = float | Deterministic | Gaussian | Uniform | UniformDiscrete
+
+
+@dataclasses.dataclass
+class TcaConfig:
+    """The tension correction algorithm, eq. 11 (paper Sec. III, IV-A)."""
+
+    enabled: bool = True
+    rate_hz: float = 25.0
+    tau_threshold_N: float = 1.0
+    k_c: float = 0.04  # m / (N s)
+
+
+@dataclasses.dataclass
+class ModelErrorConfig:
+    """How the true robot differs from the controller's nominal model. Each
+    field is a distribution sampled once per run from the scenario seed
+    (pydrake.common.schema: a number, !Gaussian, !Uniform, ...).
+
+    Defaults are realistic for a hand-measured prototype: millimetres on the
+    exit and anchor points, a few millimetres and half a degree on the camera
+    mount, ±10 % on the effective cable stiffness. Sensor bias and noise live
+    in the robot's tension_sensor block.
+    """
+
+    exit_point_error_m: Distribution = dataclasses.field(
+        default_factory=lambda: Gaussian(mean=0.0, stddev=0.002)
+    )
+    anchor_point_error_m: Distribution = dataclasses.field(
+        default_factory=lambda: Gaussian(mean=0.0, stddev=0.001)
+    )
+    camera_mount_translation_error_m: Distribution = dataclasses.field(
+        default_factory=lambda: Gaussian(mean=0.0, stddev=0.002)
+    )
+    camera_mount_rotation_error_deg: Distribution = dataclasses.field(
+        default_factory=lambda: Gaussian(mean=0.0, stddev=0.5)
+    )
+    cable_EA_scale: Distribution = dataclasses.field(
+        default_factory=lambda: Uniform(min=0.9, max=1.1)
+    )
+
+
+@dataclasses.dataclass
+class EndConfig:
+    """When a run ends (besides its duration)."""
+
+    # Converged: ‖e‖ (m and normalised image units mixed, as s is) below this
+    # for converged_hold_s; about 4 px on the image point at f = 400 px.
+    converged_tolerance: float = 0.01
+    converged_hold_s: float = 0.5
+    stop_when_converged: bool = False
+    # Failed: the target lost for longer than this.
+    target_lost_timeout_s: float = 1.0
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One closed-loop run: robot, camera, controller, TCA, initial state,
+    model errors, simulator and logging."""
+
+    experiment: str = "custom"
+    description: str = ""
+    robot: str = "acrobot"
+    duration_s: float = 10.0
+    control_rate_hz: float = 25.0
+    # Eq. 2: constant gain, or ViSP's adaptive gain when `adaptive` is set.
+    lambda_gain: float = 0.6
+    # From the camera's exposure to the command (closed_loop.py, "Timing").
+    latency_s: float = 0.002
+    adaptive: AdaptiveGain | None = None
+    tca: TcaConfig = dataclasses.field(default_factory=TcaConfig)
+    camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
+    # The paper's initial platform pose (Sec. IV-B), known to the estimator.
+    initial_pose: PoseConfig = dataclasses.field(
+        default_factory=lambda: PoseConfig(
+            xyz=[0.202, 0.118, 0.268], rxyz_deg=[-18.0, 10.0, 4.0]
+        )
+    )
+    # The paper's desired platform pose: ground truth for reports only; the
+    # controller's goal is the desired tag pose camera.X_CdT.
+    desired_pose: PoseConfig = dataclasses.field(
+        default_factory=lambda: PoseConfig(
+            xyz=[-0.11, -0.20, 0.366], rxyz_deg=[13.0, -20.0, 33.0]
+        )
+    )
+    # Slack added at the initial pose: these cables (1-based) are lengthened.
+    slack_cables: list[int] = dataclasses.field(default_factory=lambda: [1, 2])
+    slack_m: float = 0.0
+    # Every cable is first pretensioned (static solution, tensions ≥ this).
+    pretension_min_N: float = 1.0
+    # The platform settles on its cables for this long before t = 0.
+    settle_s: float = 3.0
+    ideal: bool = False
+    model_errors: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
+    seed: int = 0
+    log_rate_hz: float | None = None  # None: the controller rate
+    end: EndConfig = dataclasses.field(default_factory=EndConfig)
+    simulator: SimulatorConfig = dataclasses.field(
+        default_factory=lambda: SimulatorConfig(
+            integration_scheme="runge_kutta3",
+            accuracy=1e-4,
+            max_step_size=0.01,
+        )
+    )
+    record: bool = True
+
+    # --- derived values -----------------------------------------------------
+
+    @property
+    def control_period(self) -> float:
+        return 1.0 / self.control_rate_hz
+
+    @property
+    def tca_period(self) -> float:
+        return 1.0 / self.tca.rate_hz
+
+    @property
+    def log_period(self) -> float:
+        return 1.0 / (self.log_rate_hz or self.control_rate_hz)
+
+    def validate(self) -> None:
+        """Refuses a bad scenario with one line naming the field."""
+        _positive(self.duration_s, "duration_s")
+        _positive(self.control_rate_hz, "control_rate_hz")
+        _positive(self.lambda_gain, "lambda_gain")
+        _positive(self.tca.rate_hz, "tca.rate_hz")
+        if not 25.0 <= self.tca.rate_hz <= 512.0:
+            raise ConfigError(
+                f"tca.rate_hz: expected 25 to 512 Hz (paper Sec. IV-A), got "
+                f"{self.tca.rate_hz}"
+            )
+        if not (isinstance(self.tca.k_c, int | float) and self.tca.k_c >= 0):
+            raise ConfigError(f"tca.k_c: expected a number ≥ 0, got {self.tca.k_c}")
+        if not math.isfinite(self.tca.tau_threshold_N):
+            raise ConfigError("tca.tau_threshold_N: expected a finite number")
+        if self.log_rate_hz is not None:
+            _positive(self.log_rate_hz, "log_rate_hz")
+        if not (isinstance(self.slack_m, int | float) and self.slack_m >= 0):
+            raise ConfigError(f"slack_m: expected a length ≥ 0 m, got {self.slack_m}")
+        _non_negative(self.settle_s, "settle_s")
+        _non_negative(self.latency_s, "latency_s")
+        if self.latency_s >= min(self.control_period, self.tca_period):
+            raise ConfigError(
+                f"latency_s: expected less than the control and TCA periods, got "
+                f"{self.latency_s}"
+            )
+        _non_negative(self.pretension_min_N, "pretension_min_N")
+        self.camera.validate()
+        if self.adaptive is not None:
+            self.adaptive.validate("adaptive")
+        for name in ("initial_pose", "desired_pose"):
+            pose = getattr(self, name)
+            if len(pose.xyz) != 3 or len(pose.rxyz_deg) != 3:
+                raise ConfigError(f"{name}: expected xyz and rxyz_deg of 3 numbers")
+            if not np.all(np.isfinite(pose.xyz + pose.rxyz_deg)):
+                raise ConfigError(f"{name}: expected finite numbers")
+
+    def to_yaml(self) -> str:
+        return yaml_dump_typed(self)
+
+    def to_dict(self) -> dict:
+        return yaml_load(data=self.to_yaml()) or {}
+
+
+def _positive(value, field: str) -> float:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value <= 0
+    ):
+        raise ConfigError(f"{field}: expected a positive number, got {value!r}")
+    return float(value)
+
+
+def _non_negative(value, field: str) -> float:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value < 0
+    ):
+        raise ConfigError(f"{field}: expected a number ≥ 0, got {value!r}")
+    return float(value)
+
+
+# --- loading -------------------------------------------------------------------
+
+
+def builtin_scenarios() -> list[str]:
+    folder = resources.files("cdpr_drake") / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def _scenario_text(name_or_path: str) -> str:
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        try:
+            return path.read_text()
+        except OSError:
+            raise ConfigError(f"scenario: cannot read file {name_or_path}") from None
+    builtin = resources.files("cdpr_drake") / "scenarios" / f"{name_or_path}.yaml"
+    if not builtin.is_file():
+        raise ConfigError(
+            f"experiment: expected one of {builtin_scenarios()} or a YAML file, "
+            f"got {name_or_path!r}"
+        )
+    return builtin.read_text()
+
+
+def load_scenario(name_or_path: str = "E4", overrides=()) -> Scenario:
+    """A built-in experiment (E1–E6, ...) or a YAML file, then `key=value`
+    overrides in YAML syntax with dotted keys (`tca.k_c=0.02`,
+    `model_errors.cable_EA_scale=!Gaussian {mean: 1, stddev: 0.05}`)."""
+    scenario = load_yaml(Scenario, _scenario_text(name_or_path), "scenario")
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"--set: expected key=value, got {item!r}")
+        key, value = (part.strip() for part in item.split("=", 1))
+        if not key or any(not k for k in key.split(".")):
+            raise ConfigError(f"--set: expected a dotted key, got {key!r}")
+        # Nest the dotted key as YAML and load it over the scenario so far.
+        text = ""
+        for depth, part in enumerate(key.split(".")):
+            text += "  " * depth + f"{part}:" + ("\n" if depth < key.count(".") else "")
+        scenario = load_yaml(
+            Scenario, f"{text} {value}\n", "scenario", defaults=scenario
+        )
+    scenario.validate()
+    return scenario
+
+
+# --- nominal model and truth -----------------------------------------------------
+
+
+@dataclasses.dataclass
+class Models:
+    """What the controller believes (nominal) and what the plant simulates
+    (true), sampled from the scenario's model errors and seed."""
+
+    nominal_robot: Robot
+    true_robot: Robot
+    nominal_X_PC: RigidTransform
+    true_X_PC: RigidTransform
+    samples: dict
+
+
+def make_models(scenario: Scenario) -> Models:
+    nominal = load_robot(scenario.robot)
+    X_PC = scenario.camera.X_PC_transform()
+    if scenario.ideal:
+        return Models(nominal, nominal, X_PC, X_PC, samples={})
+    generator = RandomGenerator(scenario.seed)
+    e = scenario.model_errors
+
+    def draw(distribution, shape):
+        d = ToDistribution(distribution)
+        return np.array(
+            [d.Sample(generator) for _ in range(int(np.prod(shape)))]
+        ).reshape(shape)
+
+    m = nominal.num_cables
+    dA = draw(e.exit_point_error_m, (m, 3))
+    dB = draw(e.anchor_point_error_m, (m, 3))
+    dp = draw(e.camera_mount_translation_error_m, (3,))
+    drpy = np.radians(draw(e.camera_mount_rotation_error_deg, (3,)))
+    ea_scale = draw(e.cable_EA_scale, (m,))
+    true = nominal.with_changes(
+        exit_points_W=(nominal.p_WA + dA).tolist(),
+        anchor_points_P=(nominal.p_PB + dB).tolist(),
+        cable_EA_N=(nominal.EA * ea_scale).tolist(),
+    )
+    true_X_PC = X_PC.multiply(RigidTransform(RollPitchYaw(drpy), dp))
+    samples = {
+        "exit_point_error_m": dA,
+        "anchor_point_error_m": dB,
+        "camera_mount_translation_error_m": dp,
+        "camera_mount_rotation_error_rad": drpy,
+        "cable_EA_scale": ea_scale,
+    }
+    return Models(nominal, true, X_PC, true_X_PC, samples)
