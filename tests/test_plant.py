@@ -130,7 +130,16 @@ def test_cables_never_push(xyz, rpy, V, dl):
     l = d + np.asarray(dl)
     tau = np.asarray(plant.cable_tensions(make_state(X, V).tolist(), l.tolist()))
     assert np.all(tau >= 0.0)
-    assert np.all(tau[d <= l] == 0.0)
+    # 1e-12 m of margin: d computed here and in the plant may differ by an ulp,
+    # and right at d = l the damping term decides.
+    assert np.all(tau[d <= l - 1e-12] == 0.0)
+    # Elsewhere, the cable law by numpy (an independent evaluation).
+    p_WB = X.multiply(ROBOT.p_PB.T).T
+    u = (p_WB - ROBOT.p_WA) / d[:, None]
+    v_WB = np.asarray(V[3:]) + np.cross(V[:3], p_WB - X.translation())
+    law = ROBOT.EA / l * (d - l) + ROBOT.damping * np.sum(u * v_WB, axis=1)
+    taut = d > l + 1e-12
+    np.testing.assert_allclose(tau[taut], np.maximum(law[taut], 0.0), atol=1e-9)
 
 
 # --- small diagrams ----------------------------------------------------------
