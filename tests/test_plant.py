@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 from scipy.integrate import solve_ivp
-from scipy.optimize import fsolve
+from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 from cdpr_drake.kinematics import (
@@ -148,7 +148,7 @@ def test_cables_never_push(xyz, rpy, V, dl):
 def test_static_equilibrium_matches_independent_static_solution():
     """Pretensioned at X_WP0, released 5 mm and 1° off: the platform settles
     where the tensions balance gravity, and that pose solves the statics of
-    the same unstretched lengths (fsolve, independent of the integrator)."""
+    the same unstretched lengths (least squares, independent of the integrator)."""
     l, _ = pretensioned_lengths(ROBOT, X_WP0)
     start = RigidTransform(
         RollPitchYaw(np.radians([1.0, 0.0, 0.0])).ToRotationMatrix() @ X_WP0.rotation(),
@@ -171,7 +171,7 @@ def test_static_equilibrium_matches_independent_static_solution():
         t = np.where(d > l, ROBOT.EA / l * (d - l), 0.0)
         return (wrench_matrix(ROBOT, Xz) @ t + gravity_wrench(ROBOT, Xz)) / MG
 
-    z = fsolve(statics, np.full(6, 1e-3), xtol=1e-10)
+    z = least_squares(statics, np.full(6, 1e-3), xtol=1e-15, ftol=1e-15, gtol=1e-15).x
     d_static = cable_lengths(
         ROBOT,
         RigidTransform(
