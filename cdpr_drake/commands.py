@@ -19,6 +19,30 @@ def add_all(sub) -> None:
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
     p.set_defaults(func=plant_demo)
 
+    p = sub.add_parser(
+        "workspace", help="trace the static or wrench-feasible workspace"
+    )
+    p.add_argument("--robot", default="acrobot", help="built-in name or YAML file")
+    p.add_argument("--tau-min", type=float, default=1.0, help="τ_lb, N")
+    p.add_argument("--tau-max", type=float, default=None, help="N (robot's max)")
+    p.add_argument(
+        "--orientation",
+        action="append",
+        default=[],
+        metavar="RX,RY,RZ",
+        help="deg, ViSP Rxyz; repeat for a set (write --orientation=-18,10,4)",
+    )
+    p.add_argument("--resolution", type=int, default=20, help="cells per axis")
+    p.add_argument("--force", default=None, metavar="FX,FY,FZ", help="WFW box, N")
+    p.add_argument("--torque", default=None, metavar="TX,TY,TZ", help="WFW box, N m")
+    p.add_argument(
+        "--scenario",
+        default=None,
+        help="report τ_t on this scenario's straight path (default: E4 for acrobot)",
+    )
+    p.add_argument("--out", default="runs/workspace", help="figure directory")
+    p.set_defaults(func=workspace)
+
     p = sub.add_parser("bench", help="benchmark the plant and print its speed")
     p.add_argument("--json", default=None, help="also write the figures here")
     p.add_argument("--repeat", type=int, default=3)
@@ -61,4 +85,64 @@ def bench(args) -> int:
     results = run_benchmarks(repeat=args.repeat)
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+def _triple(text, field):
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise ConfigError(f"{field}: expected three numbers a,b,c, got {text!r}")
+    return values
+
+
+def workspace(args) -> int:
+    import numpy as np
+
+    from analysis.workspace_plots import plot_workspace
+    from cdpr_drake.kinematics import pose_from_xyz_rxyz_deg
+    from cdpr_drake.robot import load_robot
+    from cdpr_drake.scenario import load_scenario
+    from cdpr_drake.workspace import (
+        largest_feasible_tau_lb,
+        straight_path,
+        trace_workspace,
+        wrench_box,
+    )
+
+    robot = load_robot(args.robot)
+    rotations = [
+        pose_from_xyz_rxyz_deg([0, 0, 0], _triple(o, "--orientation")).rotation()
+        for o in args.orientation
+    ] or None
+    force = _triple(args.force, "--force") if args.force else [0.0] * 3
+    torque = _triple(args.torque, "--torque") if args.torque else [0.0] * 3
+    wrenches = wrench_box(force, torque)
+    ws = trace_workspace(
+        robot, rotations, args.tau_min, args.tau_max, args.resolution, None, wrenches
+    )
+    print(
+        f"{ws.kind} of {robot.name}: τ ∈ [{ws.tau_lb:g}, {ws.tau_max:g}] N, "
+        f"{len(ws.orientations)} orientation(s), {ws.num_feasible} of "
+        f"{ws.feasible.size} cells: volume {ws.volume:.4f} m³"
+    )
+    name = args.scenario or ("E4" if robot.name == "acrobot" else None)
+    path = None
+    if name:
+        scenario = load_scenario(name)
+        poses = straight_path(
+            scenario.initial_pose.to_rigid_transform("initial_pose"),
+            scenario.desired_pose.to_rigid_transform("desired_pose"),
+            41,
+        )
+        path = np.array([X.translation() for X in poses])
+        tau_t = largest_feasible_tau_lb(robot, poses, wrenches, args.tau_max)
+        print(
+            f"τ_t: the path of {name} stays in the {ws.kind} for τ_lb ≤ "
+            f"{tau_t:.3f} N (scenario uses {scenario.tca.tau_threshold_N:g} N)"
+        )
+    for f in plot_workspace(ws, Path(args.out), robot.p_WA, path):
+        print(f"figure: {f}")
     return 0
