@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: venv
-	$(BIN)/cdpr-drake plant-demo --out runs/plant-demo
+	$(BIN)/cdpr-drake reproduce --out runs/reproduce
 
 test: venv
 	$(BIN)/python -m pytest -q
