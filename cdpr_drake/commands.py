@@ -43,6 +43,26 @@ def add_all(sub) -> None:
     p.add_argument("--out", default="runs/workspace", help="figure directory")
     p.set_defaults(func=workspace)
 
+    p = sub.add_parser(
+        "reproduce",
+        help="run E1-E6 and compare with the paper (figures, report.md)",
+    )
+    p.add_argument("--out", default="runs/reproduce", help="output folder")
+    p.add_argument("--camera", choices=["geometric", "rendered"], default="geometric")
+    p.add_argument("--duration", type=float, default=None, help="seconds per run")
+    p.add_argument(
+        "--experiments", nargs="+", default=None, metavar="E", help="E1..E6 (all)"
+    )
+    p.add_argument("--jobs", type=int, default=None, help="parallel runs (cores)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario field in every run, YAML syntax (repeatable)",
+    )
+    p.set_defaults(func=reproduce)
+
     p = sub.add_parser("bench", help="benchmark the plant and print its speed")
     p.add_argument("--json", default=None, help="also write the figures here")
     p.add_argument("--repeat", type=int, default=3)
@@ -146,3 +166,27 @@ def workspace(args) -> int:
     for f in plot_workspace(ws, Path(args.out), robot.p_WA, path):
         print(f"figure: {f}")
     return 0
+
+
+def reproduce(args) -> int:
+    from analysis.reproduce import EXPERIMENTS, reproduce
+
+    _positive(args.duration, "--duration")
+    _positive(args.jobs, "--jobs")
+    experiments = tuple(args.experiments or EXPERIMENTS)
+    unknown = [e for e in experiments if e not in EXPERIMENTS]
+    if unknown:
+        raise ConfigError(
+            f"--experiments: expected some of {list(EXPERIMENTS)}, got {unknown}"
+        )
+    out = Path(args.out)
+    summary = reproduce(
+        out,
+        camera=args.camera,
+        duration=args.duration,
+        overrides=args.set,
+        experiments=experiments,
+        jobs=args.jobs,
+    )
+    print(f"reproduce: {len(summary)} runs -> {out / 'report.md'}")
+    return 0 if len(summary) == len(experiments) else 1
