@@ -79,11 +79,11 @@ def scenario_overrides(camera="geometric", duration=None, overrides=()) -> list:
 def run_all(out, experiments=EXPERIMENTS, overrides=(), jobs=None) -> dict:
     """Runs the experiments, `jobs` at a time (default: one per core).
     Returns {name: meta}. With one job the runs share this process and each
-    shows its own progress bar; with more, one bar counts finished runs."""
+    shows its own progress bar; with more, one bar follows the finished runs."""
     from cdpr_drake.scenario import load_scenario
 
-    for name in experiments:  # a bad override fails here, once, not in a worker
-        load_scenario(name, list(overrides))
+    # A bad override fails here, once, not in a worker.
+    durations = {n: load_scenario(n, list(overrides)).duration_s for n in experiments}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(experiments)))
@@ -92,8 +92,10 @@ def run_all(out, experiments=EXPERIMENTS, overrides=(), jobs=None) -> dict:
         for name in experiments:
             metas[name] = run_experiment(name, out, overrides)
         return metas
-    bar = Progress(len(experiments), f"E1-E6 on {jobs} cores")
-    bar.update(0)
+    # The bar counts the simulated seconds of the finished runs.
+    bar = Progress(sum(durations.values()), f"{len(experiments)} runs, {jobs} cores")
+    bar.update(0.0)
+    done = 0.0
     # spawn, not fork: a forked child would inherit Drake's and BLAS's threads.
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(
@@ -103,9 +105,11 @@ def run_all(out, experiments=EXPERIMENTS, overrides=(), jobs=None) -> dict:
             pool.submit(run_experiment, name, out, tuple(overrides)): name
             for name in experiments
         }
-        for k, future in enumerate(concurrent.futures.as_completed(futures), 1):
-            metas[futures[future]] = future.result()
-            bar.update(k)
+        for future in concurrent.futures.as_completed(futures):
+            name = futures[future]
+            metas[name] = future.result()
+            done += durations[name]
+            bar.update(done)
     bar.close()
     return {name: metas[name] for name in experiments}
 
