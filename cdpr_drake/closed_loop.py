@@ -19,6 +19,7 @@ outputs are both held, so their sum into the winches is held too.
 
 import dataclasses
 import time
+import traceback
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -36,6 +37,15 @@ from cdpr_drake.control import (
     adjoint_matrix,
     rotation_from_theta_u,
 )
+from cdpr_drake.faults import (
+    CAMERA_KINDS,
+    SENSOR_KINDS,
+    WINCH_KINDS,
+    CableBreak,
+    CameraFaults,
+    SensorFaults,
+    WinchFaults,
+)
 from cdpr_drake.feature_extraction import FeatureExtraction
 from cdpr_drake.features import features_from_pose, interaction_matrix
 from cdpr_drake.kinematics import (
@@ -45,7 +55,13 @@ from cdpr_drake.kinematics import (
 )
 from cdpr_drake.plant import CablePlant
 from cdpr_drake.robot import Robot
-from cdpr_drake.runlog import RunDirectory, advance
+from cdpr_drake.runlog import (
+    RunDirectory,
+    advance,
+    interrupt_signal,
+    signals_ignored,
+    sigterm_interrupts,
+)
 from cdpr_drake.scenario import Models, Scenario, make_models
 from cdpr_drake.sensors import TensionSensors
 from cdpr_drake.stability import stability_matrix, stability_min_eig
@@ -131,13 +147,24 @@ class Handles:
     models: Models
     s_desired: np.ndarray
     initial_lengths: np.ndarray
+    # The fault systems inserted, by place: "camera", "sensor", "winch", "cable".
+    faults: dict = dataclasses.field(default_factory=dict)
 
 
 def initial_lengths(scenario: Scenario, robot: Robot) -> np.ndarray:
     """Every cable pretensioned at the initial pose (static solution), then
     the slack cables lengthened by slack_m (paper Sec. IV-B)."""
     X_WP0 = scenario.initial_pose.to_rigid_transform("initial_pose")
-    l, _ = pretensioned_lengths(robot, X_WP0, tau_min=scenario.pretension_min_N)
+    try:
+        l, _ = pretensioned_lengths(robot, X_WP0, tau_min=scenario.pretension_min_N)
+    except ValueError:  # the true robot (model errors) cannot hold it
+        from cdpr_drake.errors import ConfigError
+
+        raise ConfigError(
+            f"initial_pose: the true robot (model errors of seed {scenario.seed}) "
+            f"cannot hold the platform there with every tension ≥ "
+            f"{scenario.pretension_min_N} N"
+        ) from None
     for c in scenario.slack_cables:
         if not 1 <= c <= robot.num_cables:
             from cdpr_drake.errors import ConfigError
@@ -202,12 +229,30 @@ def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None)
             robot, period=scenario.tca_period, seed=scenario.seed, ideal=scenario.ideal
         ),
     )
+    kinds = {f.kind for f in scenario.faults}
+    fault_systems = {}
+    if kinds & set(CAMERA_KINDS):
+        k = true_camera.intrinsics
+        fault_systems["camera"] = builder.AddNamedSystem(
+            "CameraFaults",
+            CameraFaults(
+                T,
+                scenario.faults,
+                scenario.seed,
+                source="image" if true_camera.mode == "rendered" else "corners",
+                size=(k.width, k.height),
+            ),
+        )
+    camera_faults = fault_systems.get("camera")
     if true_camera.mode == "rendered":
         image = add_rendered_camera(builder, plant.X_WP_output, true_camera)
         features = builder.AddNamedSystem(
             "FeatureExtraction",
             FeatureExtraction(nominal_camera, source="image", offset=latency / 2),
         )
+        if camera_faults is not None:
+            builder.Connect(image, camera_faults.rgb_image_input)
+            image = camera_faults.rgb_image_output
         builder.Connect(image, features.rgb_image_input)
     else:
         camera = builder.AddNamedSystem("Camera", GeometricCamera(true_camera))
@@ -216,8 +261,14 @@ def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None)
             "FeatureExtraction",
             FeatureExtraction(nominal_camera, source="corners", offset=latency / 2),
         )
-        builder.Connect(camera.corners_output, features.corners_input)
-        builder.Connect(camera.visible_output, features.corners_visible_input)
+        corners, visible = camera.corners_output, camera.visible_output
+        if camera_faults is not None:
+            builder.Connect(corners, camera_faults.corners_input)
+            builder.Connect(visible, camera_faults.visible_input)
+            corners = camera_faults.corners_output
+            visible = camera_faults.visible_output
+        builder.Connect(corners, features.corners_input)
+        builder.Connect(visible, features.corners_visible_input)
     law = builder.AddNamedSystem(
         "VisualServoLaw",
         VisualServoLaw(
@@ -252,16 +303,40 @@ def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None)
     builder.Connect(adjoint.V_P_P_output, estimator.V_P_P_input)
     builder.Connect(estimator.X_WP_hat_output, jac.X_WP_hat_input)
     builder.Connect(plant.tension_output, sensors.tension_true_input)
-    builder.Connect(sensors.tension_measured_output, tca.tension_measured_input)
+    # The readings the controller gets, after the sensor faults if any.
+    tension_measured = sensors.tension_measured_output
+    if kinds & set(SENSOR_KINDS):
+        fault_systems["sensor"] = builder.AddNamedSystem(
+            "SensorFaults", SensorFaults(m, scenario.faults)
+        )
+        builder.Connect(
+            tension_measured, fault_systems["sensor"].tension_measured_input
+        )
+        tension_measured = fault_systems["sensor"].tension_measured_output
+    builder.Connect(tension_measured, tca.tension_measured_input)
     builder.Connect(jac.cable_velocity_output, adder.get_input_port(0))
     builder.Connect(tca.cable_velocity_correction_output, adder.get_input_port(1))
-    builder.Connect(adder.get_output_port(), winches.cable_velocity_command_input)
-    builder.Connect(winches.cable_length_output, plant.cable_length_input)
+    command = adder.get_output_port()
+    if kinds & set(WINCH_KINDS):
+        fault_systems["winch"] = builder.AddNamedSystem(
+            "WinchFaults", WinchFaults(m, scenario.faults)
+        )
+        builder.Connect(command, fault_systems["winch"].cable_velocity_command_input)
+        command = fault_systems["winch"].cable_velocity_command_output
+    builder.Connect(command, winches.cable_velocity_command_input)
+    lengths = winches.cable_length_output
+    if "cable_break" in kinds:
+        fault_systems["cable"] = builder.AddNamedSystem(
+            "CableBreak", CableBreak(m, scenario.faults)
+        )
+        builder.Connect(lengths, fault_systems["cable"].cable_length_input)
+        lengths = fault_systems["cable"].cable_length_output
+    builder.Connect(lengths, plant.cable_length_input)
     builder.Connect(plant.X_WP_output, monitor.X_WP_input)
     builder.Connect(estimator.X_WP_hat_output, monitor.X_WP_hat_input)
     for name in ("features", "depth", "theta_u_CdC"):
         builder.Connect(features.GetOutputPort(name), monitor.GetInputPort(name))
-    builder.Connect(sensors.tension_measured_output, monitor.tension_measured_input)
+    builder.Connect(tension_measured, monitor.tension_measured_input)
 
     period = scenario.log_period
     log = {
@@ -270,7 +345,7 @@ def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None)
         "cable_velocity_vs": jac.cable_velocity_output,
         "cable_velocity_tca": tca.cable_velocity_correction_output,
         "tension_true": plant.tension_output,
-        "tension_measured": sensors.tension_measured_output,
+        "tension_measured": tension_measured,
         "state": plant.state_output,
         "p_WP_hat": estimator.p_WP_hat_output,
         "quat_WP_hat": estimator.quat_WP_hat_output,
@@ -314,6 +389,7 @@ def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None)
         models=models,
         s_desired=s_star,
         initial_lengths=lengths0,
+        faults=fault_systems,
     )
     return diagram, handles
 
@@ -352,6 +428,12 @@ class _Ending:
         x = plant_context.get_continuous_state_vector().CopyToVector()
         if not np.all(np.isfinite(x)):
             return self._fail("the platform state is not finite")
+        speed = float(np.linalg.norm(x[10:13]))
+        if speed > end.max_speed_m_per_s:
+            return self._fail(
+                f"the platform is unstable: it moved at {speed:.2f} m/s at t = "
+                f"{t:.2f} s, above end.max_speed_m_per_s = {end.max_speed_m_per_s:g}"
+            )
         tau = h.plant.tension_output.Eval(plant_context)
         if np.max(tau) > self.max_tension:
             i = int(np.argmax(tau))
@@ -382,7 +464,7 @@ class _Ending:
                 self.converged_at = self.converged_since
                 if end.stop_when_converged:
                     self.stopped_converged = True
-                    return EventStatus.ReachedTermination(None, "converged")
+                    return EventStatus.ReachedTermination(self.diagram, "converged")
         else:
             self.converged_since = None
             self.converged_at = None
@@ -390,7 +472,7 @@ class _Ending:
 
     def _fail(self, message):
         self.failure = message
-        return EventStatus.Failed(None, message)
+        return EventStatus.Failed(self.diagram, message)
 
 
 def logged_signals(handles: Handles, root_context, s_desired) -> dict:
@@ -410,9 +492,15 @@ def logged_signals(handles: Handles, root_context, s_desired) -> dict:
     return signals
 
 
-def simulate(scenario: Scenario, meshcat=None, label=None):
-    """Builds and simulates a scenario; returns (signals, outcome dict)."""
-    diagram, h = make_diagram(scenario, meshcat=meshcat)
+def simulate(scenario: Scenario, meshcat=None, label=None, models=None):
+    """Builds and simulates a scenario; returns (signals, outcome dict, Handles).
+
+    Every way out of the simulation loop keeps the signals logged so far:
+    Ctrl-C (or SIGTERM inside `run`) gives status "interrupted", a monitor
+    failure or an exception from a block gives "failed" with the reason (and
+    the exception's type and traceback in outcome["error"]).
+    """
+    diagram, h = make_diagram(scenario, models=models, meshcat=meshcat)
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
     root = simulator.get_mutable_context()
@@ -420,20 +508,28 @@ def simulate(scenario: Scenario, meshcat=None, label=None):
     h.plant.GetMyMutableContextFromRoot(root).SetContinuousState(x0)
     ending = _Ending(scenario, h, diagram)
     simulator.set_monitor(ending)
-    status, failure, wall = "ok", None, 0.0
+    status, failure, wall, extra = "ok", None, 0.0, {}
     if meshcat is not None:
         meshcat.StartRecording(frames_per_second=25.0)
     start = time.perf_counter()
     try:
         simulator.Initialize()
         wall = advance(simulator, scenario.duration_s, label or scenario.experiment)
-    except KeyboardInterrupt:
-        status, failure = "interrupted", "interrupted by the user"
-    except RuntimeError as e:
+    except KeyboardInterrupt as e:
+        status, extra["signal"] = "interrupted", interrupt_signal(e)
+        failure = (
+            "terminated by SIGTERM"
+            if extra["signal"] == "SIGTERM"
+            else "interrupted by the user (SIGINT)"
+        )
+    except Exception as e:  # a failed run keeps its logs, whatever failed
         status = "failed"
-        failure = ending.failure or " ".join(str(e).split())
+        failure = ending.failure or " ".join(str(e).split()) or type(e).__name__
+        if ending.failure is None:
+            extra["error"] = traceback.format_exc()
     wall = wall or (time.perf_counter() - start)
-    signals = logged_signals(h, root, h.s_desired)
+    with signals_ignored():
+        signals = logged_signals(h, root, h.s_desired)
     outcome = {
         "status": status,
         "failure": failure,
@@ -445,16 +541,31 @@ def simulate(scenario: Scenario, meshcat=None, label=None):
         "num_derivative_evaluations": (
             simulator.get_integrator().get_num_derivative_evaluations()
         ),
+        **extra,
     }
     return signals, outcome, h
 
 
 def run(scenario: Scenario, out, meshcat=None) -> RunDirectory:
-    """Simulates a scenario and writes its run directory."""
+    """Simulates a scenario and writes its run directory.
+
+    Bad input is refused (ConfigError) before the directory is made. Then
+    meta.json says "running" until the run ends, and on every way out it is
+    rewritten with the status ("ok", "failed", "interrupted") and the
+    signals logged so far are written beside it. SIGTERM is handled as
+    Ctrl-C while the run lasts (meta["signal"] says which); the final writes
+    ignore both, so a second Ctrl-C cannot leave a run "running".
+    """
     scenario.validate()
+    models = make_models(scenario)
     run_dir = RunDirectory(out, scenario.experiment, scenario.to_dict(), scenario.seed)
+    with sigterm_interrupts():
+        _run_into(run_dir, scenario, models, meshcat)
+    return run_dir
+
+
+def _run_into(run_dir: RunDirectory, scenario: Scenario, models, meshcat) -> None:
     try:
-        models = make_models(scenario)
         run_dir.meta.update(
             robot=models.true_robot.to_meta(),
             nominal_robot=models.nominal_robot.to_meta(),
@@ -464,15 +575,25 @@ def run(scenario: Scenario, out, meshcat=None) -> RunDirectory:
             },
         )
         run_dir.write_meta()
-        signals, outcome, _ = simulate(scenario, meshcat=meshcat)
+        signals, outcome, _ = simulate(scenario, meshcat=meshcat, models=models)
     except BaseException as e:
-        run_dir.finish(
-            "failed" if not isinstance(e, KeyboardInterrupt) else "interrupted",
-            " ".join(str(e).split()) or type(e).__name__,
-        )
+        # Before or outside the simulation loop: nothing was logged yet.
+        with signals_ignored():
+            if isinstance(e, KeyboardInterrupt):
+                run_dir.finish(
+                    "interrupted",
+                    " ".join(str(e).split()) or "interrupted before the simulation",
+                    signal=interrupt_signal(e),
+                )
+            else:
+                run_dir.finish(
+                    "failed",
+                    " ".join(str(e).split()) or type(e).__name__,
+                    error=traceback.format_exc(),
+                )
         raise
-    run_dir.write_signals(signals)
-    status = outcome.pop("status")
-    failure = outcome.pop("failure")
-    run_dir.finish(status, failure, **outcome)
-    return run_dir
+    with signals_ignored():
+        run_dir.write_signals(signals)
+        status = outcome.pop("status")
+        failure = outcome.pop("failure")
+        run_dir.finish(status, failure, **outcome)

@@ -4,12 +4,15 @@ The format is documented in the README ("The run directory"). Names are kept
 stable: later features add fields rather than rename them.
 """
 
+import contextlib
 import json
 import os
 import platform
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -123,6 +126,57 @@ class RunDirectory:
         self.write_meta()
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised as an interrupt so that a run catches it where it
+    catches Ctrl-C and keeps what it has simulated. Exit status 143."""
+
+
+# The conventional exit status of a process ended by a signal: 128 + signal.
+EXIT_STATUS = {"SIGINT": 130, "SIGTERM": 143}
+
+
+def interrupt_signal(e: BaseException) -> str:
+    """The signal behind an interrupt: "SIGTERM" for Terminated, else "SIGINT"."""
+    return "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
+
+
+@contextlib.contextmanager
+def sigterm_interrupts():
+    """Within the block, SIGTERM raises Terminated (a KeyboardInterrupt);
+    the previous handler is restored after. Does nothing off the main thread,
+    where Python cannot install signal handlers."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated("terminated by SIGTERM")
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def signals_ignored():
+    """Within the block, SIGINT and SIGTERM are ignored: for the last writes
+    of a run, so that a second Ctrl-C cannot leave meta.json saying
+    "running"."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {
+        s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)
+    }
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
 def read_run(path: Path) -> tuple[dict, dict]:
     """(meta, signals) of a run directory."""
     path = Path(path)
@@ -169,8 +223,10 @@ def advance(simulator, t_final: float, label: str = "simulating", chunks: int = 
     try:
         for k in range(1, chunks + 1):
             t = t0 + (t_final - t0) * k / chunks
-            simulator.AdvanceTo(t)
-            bar.update(t)
+            status = simulator.AdvanceTo(t)
+            bar.update(simulator.get_context().get_time())
+            if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+                break  # a monitor ended the run (e.g. converged)
     finally:
         bar.close()
     return time.perf_counter() - start

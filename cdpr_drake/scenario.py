@@ -19,12 +19,19 @@ from pydrake.common.schema import (
 )
 from pydrake.common.yaml import yaml_dump_typed, yaml_load
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-from cdpr_drake.camera import CameraConfig, PoseConfig
+from cdpr_drake.camera import (
+    CameraConfig,
+    PoseConfig,
+    project_tag_corners,
+    tag_in_view,
+)
 from cdpr_drake.config import load_yaml
 from cdpr_drake.control import AdaptiveGain
 from cdpr_drake.errors import ConfigError
+from cdpr_drake.faults import FaultConfig, validate_faults
+from cdpr_drake.kinematics import static_tensions
 from cdpr_drake.robot import Robot, load_robot
 
 # A scalar distribution, as pydrake.common.schema.DistributionVariant in C++.
@@ -81,6 +88,9 @@ class EndConfig:
     stop_when_converged: bool = False
     # Failed: the target lost for longer than this.
     target_lost_timeout_s: float = 1.0
+    # Failed: the platform is unstable, moving faster than this (the servo
+    # moves it at a few cm/s; a fall or a whipping cable is much faster).
+    max_speed_m_per_s: float = 1.0
 
 
 @dataclasses.dataclass
@@ -125,6 +135,9 @@ class Scenario:
     seed: int = 0
     log_rate_hz: float | None = None  # None: the controller rate
     end: EndConfig = dataclasses.field(default_factory=EndConfig)
+    # Injected faults (cdpr_drake.faults): cable breaks, sensor, camera and
+    # winch faults, with times.
+    faults: list[FaultConfig] = dataclasses.field(default_factory=list)
     simulator: SimulatorConfig = dataclasses.field(
         default_factory=lambda: SimulatorConfig(
             integration_scheme="runge_kutta3",
@@ -184,6 +197,79 @@ class Scenario:
                 raise ConfigError(f"{name}: expected xyz and rxyz_deg of 3 numbers")
             if not np.all(np.isfinite(pose.xyz + pose.rxyz_deg)):
                 raise ConfigError(f"{name}: expected finite numbers")
+        _positive(self.end.converged_tolerance, "end.converged_tolerance")
+        _non_negative(self.end.converged_hold_s, "end.converged_hold_s")
+        _non_negative(self.end.target_lost_timeout_s, "end.target_lost_timeout_s")
+        _positive(self.end.max_speed_m_per_s, "end.max_speed_m_per_s")
+        for name, seed in (("seed", self.seed), ("camera.seed", self.camera.seed)):
+            if isinstance(seed, bool) or not isinstance(seed, int):
+                raise ConfigError(f"{name}: expected a whole number, got {seed!r}")
+            if not 0 <= seed < 2**32:
+                raise ConfigError(f"{name}: expected 0 to 2**32 - 1, got {seed}")
+        for f in dataclasses.fields(self.model_errors):
+            _distribution(getattr(self.model_errors, f.name), f"model_errors.{f.name}")
+        scheme = self.simulator.integration_scheme
+        if scheme not in GetIntegrationSchemes():
+            raise ConfigError(
+                f"simulator.integration_scheme: expected one of "
+                f"{GetIntegrationSchemes()}, got {scheme!r}"
+            )
+        _positive(self.simulator.accuracy, "simulator.accuracy")
+        _positive(self.simulator.max_step_size, "simulator.max_step_size")
+        _non_negative(
+            self.simulator.target_realtime_rate, "simulator.target_realtime_rate"
+        )
+        self._validate_against_robot()
+
+    def _validate_against_robot(self) -> None:
+        """The checks that need the robot: faults, slack cables, τ_t < τ_max,
+        an initial pose the cables can hold, a desired tag pose in view."""
+        robot = load_robot_checked(self.robot)
+        m = robot.num_cables
+        validate_faults(self.faults, m)
+        for c in self.slack_cables:
+            if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= m:
+                raise ConfigError(
+                    f"slack_cables: expected cable numbers 1 to {m}, got {c!r}"
+                )
+        tau_max = robot.max_tension
+        if self.tca.tau_threshold_N >= tau_max:
+            raise ConfigError(
+                f"tca.tau_threshold_N: expected below the cables' maximum tension "
+                f"({tau_max:g} N, robot.max_tension_N), got {self.tca.tau_threshold_N}"
+            )
+        if self.pretension_min_N >= tau_max:
+            raise ConfigError(
+                f"pretension_min_N: expected below the cables' maximum tension "
+                f"({tau_max:g} N), got {self.pretension_min_N}"
+            )
+        X_WP0 = self.initial_pose.to_rigid_transform("initial_pose")
+        if static_tensions(robot, X_WP0, tau_min=0.0) is None:
+            raise ConfigError(
+                f"initial_pose: the cables cannot hold the platform at "
+                f"xyz {list(self.initial_pose.xyz)} m, "
+                f"rxyz {list(self.initial_pose.rxyz_deg)} deg with tensions "
+                f"between 0 and {tau_max:g} N"
+            )
+        if static_tensions(robot, X_WP0, tau_min=self.pretension_min_N) is None:
+            raise ConfigError(
+                f"pretension_min_N: the cables cannot hold the platform at "
+                f"initial_pose with every tension ≥ {self.pretension_min_N} N"
+            )
+        c = self.camera
+        X_CdT = c.X_CdT_transform()
+        k = c.intrinsics
+        if not tag_in_view(X_CdT, c.K(), k.width, k.height, c.tag_size_m):
+            uv, p_CQ = project_tag_corners(X_CdT, c.K(), c.tag_size_m)
+            where = (
+                "behind the camera"
+                if np.any(p_CQ[:, 2] <= 0)
+                else f"corners at {np.round(uv).astype(int).tolist()} px"
+            )
+            raise ConfigError(
+                f"camera.X_CdT: the desired tag pose is outside the "
+                f"{k.width}×{k.height} px field of view ({where})"
+            )
 
     def to_yaml(self) -> str:
         return yaml_dump_typed(self)
@@ -214,6 +300,50 @@ def _non_negative(value, field: str) -> float:
     return float(value)
 
 
+def _distribution(d, field: str) -> None:
+    """A model-error distribution that can be sampled: finite numbers, a
+    non-negative stddev, min ≤ max, at least one value."""
+    if isinstance(d, Gaussian):
+        _finite(d.mean, f"{field}.mean")
+        _non_negative(d.stddev, f"{field}.stddev")
+    elif isinstance(d, Uniform):
+        _finite(d.min, f"{field}.min")
+        _finite(d.max, f"{field}.max")
+        if d.min > d.max:
+            raise ConfigError(f"{field}.max: expected ≥ min ({d.min}), got {d.max}")
+    elif isinstance(d, UniformDiscrete):
+        if len(d.values) == 0:
+            raise ConfigError(f"{field}.values: expected at least one value")
+        for i, v in enumerate(d.values):
+            _finite(v, f"{field}.values[{i}]")
+    elif isinstance(d, Deterministic):
+        _finite(d.value, f"{field}.value")
+    else:
+        _finite(d, field)
+
+
+def _finite(value, field: str) -> float:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+    ):
+        raise ConfigError(f"{field}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def load_robot_checked(name_or_path: str) -> Robot:
+    """load_robot, with an unreadable file (a folder, not UTF-8 text, no
+    permission) refused as bad input."""
+    try:
+        return load_robot(name_or_path)
+    except (OSError, UnicodeDecodeError) as e:
+        reason = "not UTF-8 text" if isinstance(e, UnicodeDecodeError) else e.strerror
+        raise ConfigError(
+            f"robot: cannot read file {name_or_path} ({reason})"
+        ) from None
+
+
 # --- loading -------------------------------------------------------------------
 
 
@@ -227,8 +357,13 @@ def _scenario_text(name_or_path: str) -> str:
     if path.suffix in (".yaml", ".yml") or path.exists():
         try:
             return path.read_text()
-        except OSError:
-            raise ConfigError(f"scenario: cannot read file {name_or_path}") from None
+        except (OSError, UnicodeDecodeError) as e:
+            reason = (
+                "not UTF-8 text" if isinstance(e, UnicodeDecodeError) else e.strerror
+            )
+            raise ConfigError(
+                f"scenario: cannot read file {name_or_path} ({reason})"
+            ) from None
     builtin = resources.files("cdpr_drake") / "scenarios" / f"{name_or_path}.yaml"
     if not builtin.is_file():
         raise ConfigError(

@@ -1,0 +1,3 @@
+# expect: camera.mode: expected 'geometric' or 'rendered'
+camera:
+  mode: fisheye

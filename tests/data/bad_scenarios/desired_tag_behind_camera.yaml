@@ -1,0 +1,5 @@
+# expect: camera.X_CdT: the desired tag pose is outside
+camera:
+  X_CdT:
+    xyz: [0.0, 0.0, -0.35]
+    rxyz_deg: [180.0, 0.0, 0.0]

@@ -1,0 +1,2 @@
+# expect: scenario.faults[0]: expected a mapping
+faults: [cable_break]

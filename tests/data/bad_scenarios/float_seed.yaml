@@ -1,0 +1,2 @@
+# expect: scenario.seed: expected a whole number
+seed: 1.5

@@ -1,0 +1,2 @@
+# expect: scenario.lambda_gain: expected a finite number
+lambda_gain: .inf

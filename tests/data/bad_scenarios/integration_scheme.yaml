@@ -1,0 +1,3 @@
+# expect: simulator.integration_scheme: expected one of
+simulator:
+  integration_scheme: magic

@@ -1,0 +1,2 @@
+# expect: scenario.duration_s: expected a finite number
+duration_s: .nan

@@ -1,0 +1,3 @@
+# expect: tca.k_c: expected a number ≥ 0
+tca:
+  k_c: -0.04

@@ -1,0 +1,2 @@
+# expect: slack_m: expected a length ≥ 0 m
+slack_m: -0.04

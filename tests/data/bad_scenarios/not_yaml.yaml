@@ -1,0 +1,2 @@
+# expect: scenario: not valid YAML
+duration_s: [1, 2

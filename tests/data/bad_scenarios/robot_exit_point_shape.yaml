@@ -1,0 +1,2 @@
+# expect: robot.exit_points_W
+robot: robots/exit_point_shape.yaml

@@ -1,0 +1,2 @@
+# expect: robot.mass_lb: unknown key
+robot: robots/unknown_key.yaml

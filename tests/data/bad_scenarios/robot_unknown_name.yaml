@@ -1,0 +1,2 @@
+# expect: robot: expected a YAML file or one of
+robot: rockbot

@@ -1,0 +1,3 @@
+# expect: tca.tau_threshold_N: expected below the cables' maximum tension
+tca:
+  tau_threshold_N: 100.0

@@ -1,0 +1,3 @@
+# expect: scenario: expected a mapping
+- duration_s
+- 2.0

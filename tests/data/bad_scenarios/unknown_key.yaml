@@ -1,0 +1,2 @@
+# expect: scenario.durration_s: unknown key
+durration_s: 2.0

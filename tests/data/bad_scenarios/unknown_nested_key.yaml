@@ -1,0 +1,3 @@
+# expect: scenario.tca.kc: unknown key
+tca:
+  kc: 0.1

@@ -1,0 +1,2 @@
+# expect: scenario.ideal: expected true or false
+ideal: maybe

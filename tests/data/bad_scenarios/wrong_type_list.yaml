@@ -1,0 +1,2 @@
+# expect: scenario.slack_cables: expected a list
+slack_cables: 1

@@ -1,0 +1,2 @@
+# expect: scenario.slack_cables[1]: expected a whole number
+slack_cables: [1, two]

@@ -1,0 +1,2 @@
+# expect: scenario.tca: expected a mapping
+tca: 3

@@ -1,0 +1,2 @@
+# expect: scenario.duration_s: expected a number
+duration_s: long
