@@ -357,8 +357,12 @@ for _name in ("E1", "E2", "E4", "E6"):
             f"{_name}: Π > 0 throughout",
             (_name,),
             lambda ev, n=_name: (
-                f"stable {100 * ev.m(n, 'stable_fraction'):.1f} % "
-                f"of the time, first loss at {_fmt(ev.first_unstable(n), ' s')}"
+                f"stable {100 * ev.m(n, 'stable_fraction'):.1f} % of the time"
+                + (
+                    f", first lost at {ev.first_unstable(n):.2f} s"
+                    if ev.first_unstable(n) is not None
+                    else ""
+                )
             ),
             lambda ev, n=_name: ev.m(n, "stable_fraction") == 1.0,
             ""
