@@ -1,6 +1,7 @@
 """The subcommands of `cdpr-drake`, each a thin layer over the library."""
 
 import json
+import sys
 from pathlib import Path
 
 from cdpr_drake.errors import ConfigError
@@ -17,6 +18,8 @@ def add_all(sub) -> None:
     p.add_argument("--log-rate", type=float, default=100.0, help="Hz")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
+    p.add_argument("--no-record", action="store_true", help="no recording.html replay")
+    p.add_argument("--meshcat", action="store_true", help="live view in Meshcat")
     p.set_defaults(func=plant_demo)
 
     p = sub.add_parser(
@@ -80,12 +83,24 @@ def plant_demo(args) -> int:
     _positive(args.duration, "--duration")
     _positive(args.log_rate, "--log-rate")
     config = PlantDemoConfig(
-        robot=args.robot, log_rate_hz=args.log_rate, seed=args.seed
+        robot=args.robot,
+        log_rate_hz=args.log_rate,
+        seed=args.seed,
+        record=not args.no_record,
     )
     if args.duration is not None:
         config.duration_s = args.duration
-    run_dir = run(config, Path(args.out))
+    meshcat = None
+    if args.meshcat:
+        from cdpr_drake.visualizer import make_meshcat
+
+        meshcat = make_meshcat()
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    run_dir = run(config, Path(args.out), meshcat=meshcat)
     meta = run_dir.meta
+    if meshcat is not None and sys.stdin.isatty():
+        # The replay is in the live viewer now; keep serving it.
+        input(f"Meshcat stays at {meshcat.web_url()}; press Enter to quit. ")
     if not args.no_plot:
         from analysis.plots import plot_plant_demo
 

@@ -37,6 +37,12 @@ from cdpr_drake.plant import CablePlant
 from cdpr_drake.robot import Robot, load_robot
 from cdpr_drake.runlog import RunDirectory, advance
 from cdpr_drake.sensors import TensionSensors
+from cdpr_drake.visualizer import (
+    add_visualizer,
+    make_meshcat,
+    start_recording,
+    write_recording,
+)
 from cdpr_drake.winches import Winches
 
 # The paper's initial pose (Sec. IV-B), ViSP Rxyz Euler angles.
@@ -131,11 +137,14 @@ class PlantDemoConfig:
     sensor_rate_hz: float = 25.0
     seed: int = 0
     ideal_sensors: bool = False
+    # Write DIR/recording.html, a Meshcat replay of the run.
+    record: bool = True
 
 
-def make_plant_demo_diagram(robot: Robot, config: PlantDemoConfig):
+def make_plant_demo_diagram(robot: Robot, config: PlantDemoConfig, meshcat=None):
     """LengthProfile' (velocity commands) → Winches → CablePlant →
-    TensionSensors, with loggers. Returns (diagram, handles)."""
+    TensionSensors, with loggers, and a CdprVisualizer on the true pose and
+    tensions if a Meshcat is given. Returns (diagram, handles)."""
     profile = scripted_length_profile(robot)
     builder = DiagramBuilder()
     command = builder.AddNamedSystem(
@@ -169,6 +178,8 @@ def make_plant_demo_diagram(robot: Robot, config: PlantDemoConfig):
         ),
         "state": LogVectorOutput(plant.state_output, builder, period),
     }
+    if meshcat is not None:
+        add_visualizer(builder, meshcat, robot, plant.X_WP_output, plant.tension_output)
     diagram = builder.Build()
     diagram.set_name("plant_demo")
     return diagram, dict(plant=plant, winches=winches, loggers=loggers)
@@ -186,17 +197,26 @@ def state_signals(t, x) -> dict:
     }
 
 
-def run(config: PlantDemoConfig, out) -> RunDirectory:
-    """Builds, simulates and logs the plant demo into the run directory out."""
+def run(config: PlantDemoConfig, out, meshcat=None) -> RunDirectory:
+    """Builds, simulates and logs the plant demo into the run directory out.
+    A given `meshcat` shows the run live, at real time; config.record writes
+    out/recording.html (in a Meshcat of its own if none is given)."""
     robot = load_robot(config.robot)
     run_dir = RunDirectory(
         out, "plant-demo", dataclasses.asdict(config), seed=config.seed
     )
     run_dir.meta.update(robot=robot.to_meta(), gravity=GRAVITY_W.tolist())
     run_dir.write_meta()
-    diagram, h = make_plant_demo_diagram(robot, config)
+    live = meshcat is not None
+    if config.record and meshcat is None:
+        meshcat = make_meshcat()
+    diagram, h = make_plant_demo_diagram(robot, config, meshcat)
     simulator = Simulator(diagram)
     ApplySimulatorConfig(default_simulator_config(), simulator)
+    if live:
+        simulator.set_target_realtime_rate(1.0)
+    if config.record:
+        start_recording(meshcat, live=live)
     context = simulator.get_mutable_context()
     h["plant"].set_state(
         h["plant"].GetMyMutableContextFromRoot(context), initial_pose()
@@ -212,6 +232,8 @@ def run(config: PlantDemoConfig, out) -> RunDirectory:
     finally:
         signals = logged_signals(h["loggers"], context)
         run_dir.write_signals(signals)
+        if config.record:
+            write_recording(meshcat, run_dir.path / "recording.html")
         sim_time = context.get_time()
         run_dir.finish(
             status,

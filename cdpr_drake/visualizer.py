@@ -1,0 +1,471 @@
+"""Meshcat visualisation of a CDPR: a live view and a recorded HTML replay.
+
+`CdprVisualizer` draws the frame, the exit points, the platform, the camera
+frustum, the tag, the cables coloured by tension (slack ones grey and dashed)
+and the estimated pose as a ghost. `add_visualizer` wires it to any diagram's
+ports. `start_recording` / `write_recording` turn a run into a self-contained
+`recording.html` (Meshcat's StartRecording / PublishRecording / StaticHtml).
+
+Why the cables are drawn the way they are: a Meshcat animation records only
+transforms and properties, never SetObject (so SetLineSegments with a new
+Rgba would not replay). Each cable is therefore a fixed unit object along +z,
+placed at A_i by a transform, stretched to |A_i B_i| by the "scale" property,
+coloured through its material's "color[r]", "color[g]", "color[b]" and
+switched between its taut and its slack form by "visible". All of these are
+recorded, and they behave the same in a live browser and in the replay.
+"""
+
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from cdpr_drake.robot import Robot
+
+# The jet-like colormap of cable tension: evenly spaced stops at 0, ¼, ½, ¾
+# and 1 of the maximum tension (blue, cyan, green, yellow, red).
+_TENSION_COLORS = ((0, 0, 1), (0, 1, 1), (0, 1, 0), (1, 1, 0), (1, 0, 0))
+
+# Magenta is in no tension colour, so a screenshot can find the platform.
+PLATFORM_RGBA = Rgba(0.85, 0.1, 0.85, 1.0)
+ESTIMATE_RGBA = Rgba(0.4, 0.6, 1.0, 0.3)
+SLACK_RGBA = Rgba(0.35, 0.35, 0.35, 1.0)
+FRAME_RGBA = Rgba(0.15, 0.15, 0.15, 1.0)
+EXIT_POINT_RGBA = Rgba(0.1, 0.1, 0.1, 1.0)
+FRUSTUM_RGBA = Rgba(0.95, 0.5, 0.0, 1.0)
+
+# Recording times are floored to frames; a publish at k/fps can land at
+# k − ε in floating point, so nudge it into its own frame.
+_FRAME_NUDGE_S = 1e-6
+
+DEFAULT_RECORDING_FPS = 25.0
+
+
+def tension_color(tau: float, max_tension: float) -> tuple[float, float, float]:
+    """The colour [r, g, b] of a cable at tension tau: piecewise linear
+    through blue (0), cyan (¼), green (½), yellow (¾) and red (max_tension),
+    clipped outside [0, max_tension]."""
+    # Plain floats: np.interp costs ~5 µs a call, this runs 200 times a second.
+    s = min(max(float(tau) / max_tension, 0.0), 1.0)
+    k = min(int(s * 4.0), 3)
+    w = s * 4.0 - k
+    c0, c1 = _TENSION_COLORS[k], _TENSION_COLORS[k + 1]
+    return (
+        (1.0 - w) * c0[0] + w * c1[0],
+        (1.0 - w) * c0[1] + w * c1[1],
+        (1.0 - w) * c0[2] + w * c1[2],
+    )
+
+
+def _intrinsics(camera_intrinsics):
+    """(width, height, fx, fy, cx, cy) of a Drake CameraInfo or of anything
+    with those attributes (cdpr_drake.camera.IntrinsicsConfig)."""
+    k = camera_intrinsics
+    if hasattr(k, "focal_x"):
+        return (
+            k.width(),
+            k.height(),
+            k.focal_x(),
+            k.focal_y(),
+            k.center_x(),
+            k.center_y(),
+        )
+    return k.width, k.height, k.fx, k.fy, k.cx, k.cy
+
+
+def frustum_segments(camera_intrinsics, depth: float):
+    """(start, end), 3 × 8 each: the edges of the camera's view pyramid in C
+    (+Cz the optical axis), cut at `depth` metres; pixel edges at −0.5 and
+    width − 0.5 as in cdpr_drake.camera. camera_intrinsics: a CameraInfo or
+    an IntrinsicsConfig."""
+    w, h, fx, fy, cx, cy = _intrinsics(camera_intrinsics)
+    uv = [(-0.5, -0.5), (w - 0.5, -0.5), (w - 0.5, h - 0.5), (-0.5, h - 0.5)]
+    p_CQ = np.array([[(u - cx) / fx, (v - cy) / fy, 1.0] for u, v in uv]).T * depth
+    start = np.hstack([np.zeros((3, 4)), p_CQ])
+    end = np.hstack([p_CQ, np.roll(p_CQ, -1, axis=1)])
+    return start, end
+
+
+def box_edges(lo, hi):
+    """(start, end), 3 × 12 each: the edges of the axis-aligned box [lo, hi]."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    corner = {
+        ijk: np.where(np.array(ijk) == 1, hi, lo)
+        for ijk in np.ndindex(2, 2, 2)  # (0|1, 0|1, 0|1): lo or hi per axis
+    }
+    start, end = [], []
+    for ijk, p in corner.items():
+        for axis in range(3):
+            if ijk[axis] == 0:
+                other = list(ijk)
+                other[axis] = 1
+                start.append(p)
+                end.append(corner[tuple(other)])
+    return np.array(start).T, np.array(end).T
+
+
+def _dashes(n: int):
+    """(start, end), 3 × n each: n dashes along the unit segment 0 → +z."""
+    z0 = np.arange(n) / n
+    zeros = np.zeros(n)
+    return (
+        np.vstack([zeros, zeros, z0]),
+        np.vstack([zeros, zeros, z0 + 0.5 / n]),
+    )
+
+
+class CdprVisualizer(LeafSystem):
+    """Draws a CDPR in Meshcat.
+
+    Input ports:
+      X_WP (abstract RigidTransform): the platform pose.
+      tension (m): cable tensions, N. A cable below tau_threshold (or NaN) is
+        drawn slack: a thin grey dashed line. A taut one is a thin cylinder
+        coloured by `tension_color` from 0 to robot.max_tension.
+      X_WP_hat (abstract RigidTransform), only if show_estimate: the estimated
+        pose, drawn as a translucent ghost of the platform.
+
+    No outputs. Rate: a periodic publish every publish_period seconds, plus
+    an initialization publish and a forced publish (ForcedPublish), which
+    also (re)create the static objects. Every publish passes the context
+    time as time_in_recording, so a Meshcat that is recording
+    (`start_recording`) keeps each frame of the animation.
+
+    Static objects: the frame (the box through the exit points, padded by
+    frame_margin, from the floor up), the exit points, the platform box
+    (robot.platform_size, centred on P), the camera frustum (if X_PC and
+    camera_intrinsics are given; fixed in P, out to frustum_depth) and the
+    tag on the floor (if X_WT is given; a black square of side tag_size in a
+    white margin, face +Tz). camera_intrinsics is a Drake CameraInfo or a
+    cdpr_drake.camera.IntrinsicsConfig. Paths are under "/" + prefix. The
+    browser's view is set with SetCameraPose(view_from, view_to), in W,
+    unless view_from is None.
+    """
+
+    def __init__(
+        self,
+        meshcat: Meshcat,
+        robot: Robot,
+        publish_period: float,
+        tau_threshold: float = 1.0,
+        X_WT: RigidTransform | None = None,
+        X_PC: RigidTransform | None = None,
+        camera_intrinsics=None,
+        show_estimate: bool = False,
+        tag_size: float = 0.08,
+        frustum_depth: float = 0.2,
+        frame_margin: float = 0.045,
+        cable_radius: float = 0.003,
+        prefix: str = "cdpr",
+        view_from=(1.4, -1.15, 1.2),
+        view_to=(0.0, 0.0, 0.5),
+    ):
+        super().__init__()
+        if not publish_period > 0:
+            raise ValueError(f"publish_period: must be > 0, got {publish_period}")
+        self._meshcat = meshcat
+        self._p_WA = np.array(robot.p_WA, dtype=float)
+        self._p_PB = np.array(robot.p_PB, dtype=float)
+        self._platform_size = np.array(robot.platform_size, dtype=float)
+        self._max_tension = float(robot.max_tension)
+        self._tau_threshold = float(tau_threshold)
+        self._X_WT = X_WT
+        self._X_PC = X_PC
+        self._camera_info = camera_intrinsics
+        self._tag_size = float(tag_size)
+        self._frustum_depth = float(frustum_depth)
+        self._frame_margin = float(frame_margin)
+        self._cable_radius = float(cable_radius)
+        self._view = None if view_from is None else (view_from, view_to)
+        m = robot.num_cables
+        root = "/" + prefix
+        self.paths = dict(
+            root=root,
+            frame=f"{root}/frame",
+            exit_points=f"{root}/exit_points",
+            platform=f"{root}/platform",
+            platform_box=f"{root}/platform/box",
+            camera=f"{root}/platform/camera",
+            tag=f"{root}/tag",
+            estimate=f"{root}/estimate",
+        )
+        # One group per cable (transform and scale), with a taut and a slack
+        # child (colour and visibility).
+        self.cable_paths = [f"{root}/cables/C{i + 1}" for i in range(m)]
+        self._taut_paths = [f"{c}/taut" for c in self.cable_paths]
+        self._slack_paths = [f"{c}/slack" for c in self.cable_paths]
+        self._taut_objects = [f"{c}/taut/<object>" for c in self.cable_paths]
+        # The slack flags last sent. "visible" keys are discrete in the
+        # animation, so they are sent only on a change (reset by draw_static).
+        self._slack = [None] * m
+
+        self.X_WP_input = self.DeclareAbstractInputPort(
+            "X_WP", AbstractValue.Make(RigidTransform())
+        )
+        self.tension_input = self.DeclareVectorInputPort("tension", m)
+        self.X_WP_hat_input = None
+        if show_estimate:
+            self.X_WP_hat_input = self.DeclareAbstractInputPort(
+                "X_WP_hat", AbstractValue.Make(RigidTransform())
+            )
+        self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._on_periodic)
+        self.DeclareInitializationPublishEvent(self._on_initialize)
+        self.DeclareForcedPublishEvent(self._on_initialize)
+
+    # --- events -------------------------------------------------------------
+
+    def _on_initialize(self, context):
+        self.draw_static()
+        self._draw(context)
+        return EventStatus.Succeeded()
+
+    def _on_periodic(self, context):
+        self._draw(context)
+        return EventStatus.Succeeded()
+
+    # --- drawing ------------------------------------------------------------
+
+    def draw_static(self) -> None:
+        """(Re)creates every object; the moving ones at the identity."""
+        mc, p = self._meshcat, self.paths
+        mc.Delete(p["root"])
+        self._slack = [None] * len(self._slack)
+        lo = self._p_WA.min(axis=0) - self._frame_margin
+        hi = self._p_WA.max(axis=0) + self._frame_margin
+        lo[2] = 0.0
+        start, end = box_edges(lo, hi)
+        mc.SetLineSegments(p["frame"], start, end, 2.0, FRAME_RGBA)
+        for i, p_WAi in enumerate(self._p_WA):
+            path = f"{p['exit_points']}/A{i + 1}"
+            mc.SetObject(path, Sphere(0.012), EXIT_POINT_RGBA)
+            mc.SetTransform(path, RigidTransform(p_WAi))
+        mc.SetObject(p["platform_box"], Box(*self._platform_size), PLATFORM_RGBA)
+        if self._X_PC is not None and self._camera_info is not None:
+            mc.SetTransform(p["camera"], self._X_PC)
+            start, end = frustum_segments(self._camera_info, self._frustum_depth)
+            mc.SetLineSegments(f"{p['camera']}/frustum", start, end, 2.0, FRUSTUM_RGBA)
+            mc.SetObject(f"{p['camera']}/body", Box(0.02, 0.02, 0.02), FRUSTUM_RGBA)
+        if self._X_WT is not None:
+            s = self._tag_size
+            # Raised a little above z = 0 so that it does not fight the grid.
+            mc.SetObject(
+                f"{p['tag']}/margin", Box(1.25 * s, 1.25 * s, 1e-3), Rgba(1, 1, 1, 1)
+            )
+            mc.SetTransform(f"{p['tag']}/margin", RigidTransform([0, 0, 1e-3]))
+            mc.SetObject(f"{p['tag']}/black", Box(s, s, 1e-3), Rgba(0, 0, 0, 1))
+            mc.SetTransform(f"{p['tag']}/black", RigidTransform([0, 0, 2e-3]))
+            mc.SetTransform(p["tag"], self._X_WT)
+        if self.X_WP_hat_input is not None:
+            mc.SetObject(
+                f"{p['estimate']}/box", Box(*self._platform_size), ESTIMATE_RGBA
+            )
+        dash_start, dash_end = _dashes(24)
+        for path in self.cable_paths:
+            # A unit cylinder from z = 0 to z = 1 of the cable's frame.
+            mc.SetObject(
+                f"{path}/taut", Cylinder(self._cable_radius, 1.0), Rgba(0, 0, 1, 1)
+            )
+            mc.SetTransform(f"{path}/taut", RigidTransform([0.0, 0.0, 0.5]))
+            mc.SetLineSegments(f"{path}/slack", dash_start, dash_end, 1.0, SLACK_RGBA)
+        if self._view is not None:
+            mc.SetCameraPose(np.array(self._view[0]), np.array(self._view[1]))
+
+    def _draw(self, context) -> None:
+        mc = self._meshcat
+        t = context.get_time() + _FRAME_NUDGE_S
+        X_WP = self.X_WP_input.Eval(context)
+        tau = self.tension_input.Eval(context)
+        mc.SetTransform(self.paths["platform"], X_WP, t)
+        if self.X_WP_hat_input is not None:
+            X_WP_hat = self.X_WP_hat_input.Eval(context)
+            mc.SetTransform(self.paths["estimate"], X_WP_hat, t)
+        p_WB = X_WP.multiply(self._p_PB.T).T
+        p_AB_W = p_WB - self._p_WA
+        d = np.maximum(np.linalg.norm(p_AB_W, axis=1), 1e-9)
+        u = p_AB_W / d[:, np.newaxis]
+        for i, path in enumerate(self.cable_paths):
+            # The cable's frame: origin A_i, +z along u_i, stretched to d_i.
+            R_WC = RotationMatrix.MakeFromOneVector(u[i], 2)
+            mc.SetTransform(path, RigidTransform(R_WC, self._p_WA[i]), t)
+            mc.SetProperty(path, "scale", [1.0, 1.0, d[i]], t)
+            tau_i = float(tau[i])
+            slack = not tau_i >= self._tau_threshold
+            if slack != self._slack[i]:
+                mc.SetProperty(self._taut_paths[i], "visible", not slack, t)
+                mc.SetProperty(self._slack_paths[i], "visible", slack, t)
+                self._slack[i] = slack
+            if not slack:
+                r, g, b = tension_color(tau_i, self._max_tension)
+                obj = self._taut_objects[i]
+                mc.SetProperty(obj, "material.color[r]", r, t)
+                mc.SetProperty(obj, "material.color[g]", g, t)
+                mc.SetProperty(obj, "material.color[b]", b, t)
+
+
+def add_visualizer(
+    builder,
+    meshcat: Meshcat,
+    robot: Robot,
+    X_WP_port,
+    tension_port,
+    X_WP_hat_port=None,
+    publish_period: float = 1.0 / DEFAULT_RECORDING_FPS,
+    name: str = "CdprVisualizer",
+    **kwargs,
+) -> CdprVisualizer:
+    """Adds a CdprVisualizer to `builder`, connected to the given output
+    ports (an estimate port turns the ghost on). `kwargs` go to the
+    constructor. Returns the system."""
+    visualizer = builder.AddNamedSystem(
+        name,
+        CdprVisualizer(
+            meshcat,
+            robot,
+            publish_period,
+            show_estimate=X_WP_hat_port is not None,
+            **kwargs,
+        ),
+    )
+    builder.Connect(X_WP_port, visualizer.X_WP_input)
+    builder.Connect(tension_port, visualizer.tension_input)
+    if X_WP_hat_port is not None:
+        builder.Connect(X_WP_hat_port, visualizer.X_WP_hat_input)
+    return visualizer
+
+
+# --- Meshcat, recording and replay ---------------------------------------------
+
+
+def make_meshcat() -> Meshcat:
+    """A Meshcat server on localhost only, on a free port (Drake tries
+    7000–7099)."""
+    return Meshcat(MeshcatParams(host="localhost"))
+
+
+def start_recording(
+    meshcat: Meshcat, frames_per_second: float = DEFAULT_RECORDING_FPS, live=False
+) -> None:
+    """Starts recording. live=False keeps the recorded frames out of any
+    connected browser, which makes each recorded call about 3× cheaper.
+    Frames of an earlier recording in this Meshcat are dropped."""
+    meshcat.DeleteRecording()
+    meshcat.StartRecording(
+        frames_per_second=frames_per_second, set_visualizations_while_recording=live
+    )
+
+
+def write_recording(meshcat: Meshcat, path) -> Path:
+    """Stops the recording, publishes it (browsers get the animation
+    controls) and writes Meshcat's self-contained replay page to `path`,
+    atomically. Returns the path."""
+    path = Path(path)
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    html = meshcat.StaticHtml()
+    with tempfile.NamedTemporaryFile(
+        "w",
+        encoding="utf-8",
+        dir=path.parent,
+        prefix=f".{path.name}.",
+        suffix=".tmp",
+        delete=False,
+    ) as f:
+        f.write(html)
+    Path(f.name).replace(path)
+    return path
+
+
+@dataclasses.dataclass
+class RecordingCost:
+    """Wall times (s, best of `repeat`) of the plant demo with and without
+    the recording. `run` is the whole `plant_demo.run` (Meshcat start, the
+    simulation and writing recording.html); `sim` is the simulation loop
+    alone (meta.json's wall_time_s), whose difference is the per-frame cost.
+    `meshcat_start_s` and `static_html_s` are the fixed costs, timed apart:
+    starting a Meshcat server and Meshcat.StaticHtml() of an empty scene."""
+
+    duration_s: float
+    frames_per_second: float
+    repeat: int
+    run_no_record_s: float
+    run_record_s: float
+    sim_no_record_s: float
+    sim_record_s: float
+    meshcat_start_s: float
+    static_html_s: float
+    recording_bytes: int
+
+    @property
+    def run_overhead(self) -> float:
+        return self.run_record_s / self.run_no_record_s - 1.0
+
+    @property
+    def sim_overhead(self) -> float:
+        return self.sim_record_s / self.sim_no_record_s - 1.0
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self) | dict(
+            run_overhead=self.run_overhead, sim_overhead=self.sim_overhead
+        )
+
+    def summary(self) -> str:
+        return (
+            f"recording at {self.frames_per_second:g} fps, "
+            f"{self.duration_s:g} s plant demo: run {self.run_no_record_s:.3f} s → "
+            f"{self.run_record_s:.3f} s (+{100 * self.run_overhead:.0f} %), "
+            f"simulation loop {self.sim_no_record_s:.3f} s → {self.sim_record_s:.3f} s "
+            f"(+{100 * self.sim_overhead:.0f} %); fixed: Meshcat start "
+            f"{self.meshcat_start_s:.3f} s, StaticHtml {self.static_html_s:.3f} s; "
+            f"recording.html {self.recording_bytes / 1e6:.1f} MB"
+        )
+
+
+def measure_recording_cost(repeat: int = 3, duration_s: float | None = None):
+    """Times the plant demo with record on and off, alternately (issue 9:
+    recording must cost ≤ 30 % of a run's wall time). Returns a
+    RecordingCost."""
+    from cdpr_drake.plant_demo import PlantDemoConfig, run
+
+    config = PlantDemoConfig()
+    if duration_s is not None:
+        config.duration_s = duration_s
+    best = {}
+    size = 0
+    start_s, html_s = np.inf, np.inf
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeat):
+            for record in (False, True):
+                out = Path(tmp) / f"{record}-{k}"
+                start = time.perf_counter()
+                run_dir = run(dataclasses.replace(config, record=record), out)
+                wall = time.perf_counter() - start
+                sim = run_dir.meta["wall_time_s"]
+                old = best.get(record, (np.inf, np.inf))
+                best[record] = (min(old[0], wall), min(old[1], sim))
+                if record:
+                    size = (out / "recording.html").stat().st_size
+            start = time.perf_counter()
+            meshcat = make_meshcat()
+            middle = time.perf_counter()
+            meshcat.StaticHtml()
+            end = time.perf_counter()
+            del meshcat
+            start_s, html_s = min(start_s, middle - start), min(html_s, end - middle)
+    return RecordingCost(
+        duration_s=config.duration_s,
+        frames_per_second=DEFAULT_RECORDING_FPS,
+        repeat=repeat,
+        run_no_record_s=best[False][0],
+        run_record_s=best[True][0],
+        sim_no_record_s=best[False][1],
+        sim_record_s=best[True][1],
+        meshcat_start_s=start_s,
+        static_html_s=html_s,
+        recording_bytes=size,
+    )

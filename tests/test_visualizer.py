@@ -1,0 +1,318 @@
+"""CdprVisualizer alone on fixed inputs (the Meshcat scene it leaves), the
+tension colormap by hand, and the plant demo's recording.html."""
+
+import base64
+import re
+import struct
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
+from pydrake.systems.sensors import CameraInfo
+
+from cdpr_drake.plant_demo import PlantDemoConfig, initial_pose, run
+from cdpr_drake.robot import load_robot
+from cdpr_drake.visualizer import (
+    CdprVisualizer,
+    add_visualizer,
+    box_edges,
+    frustum_segments,
+    make_meshcat,
+    tension_color,
+)
+
+EXT = {0xC7: 1, 0xC8: 2, 0xC9: 4, 0xD4: 0, 0xD5: 0, 0xD6: 0, 0xD7: 0, 0xD8: 0}
+FIXEXT = {0xD4: 1, 0xD5: 2, 0xD6: 4, 0xD7: 8, 0xD8: 16}
+
+
+class Ext:
+    """A msgpack extension value; Meshcat's float arrays are type 0x17
+    (little-endian float32)."""
+
+    def __init__(self, code, raw):
+        self.code, self.raw = code, raw
+
+    def floats(self):
+        assert self.code == 0x17, hex(self.code)
+        return list(struct.unpack(f"<{len(self.raw) // 4}f", self.raw))
+
+
+def unpack(data: bytes):
+    """A minimal msgpack decoder, enough for Meshcat's packed messages."""
+
+    def read(i):
+        b = data[i]
+        i += 1
+        if b <= 0x7F:
+            return b, i
+        if b >= 0xE0:
+            return b - 0x100, i
+        if 0x80 <= b <= 0x8F:
+            return read_map(i, b & 0x0F)
+        if 0x90 <= b <= 0x9F:
+            return read_array(i, b & 0x0F)
+        if 0xA0 <= b <= 0xBF:
+            n = b & 0x1F
+            return data[i : i + n].decode(), i + n
+        fixed = {
+            0xC0: (0, lambda s: None),
+            0xC2: (0, lambda s: False),
+            0xC3: (0, lambda s: True),
+            0xCA: (4, lambda s: struct.unpack(">f", s)[0]),
+            0xCB: (8, lambda s: struct.unpack(">d", s)[0]),
+            0xCC: (1, lambda s: s[0]),
+            0xCD: (2, lambda s: struct.unpack(">H", s)[0]),
+            0xCE: (4, lambda s: struct.unpack(">I", s)[0]),
+            0xCF: (8, lambda s: struct.unpack(">Q", s)[0]),
+            0xD0: (1, lambda s: struct.unpack(">b", s)[0]),
+            0xD1: (2, lambda s: struct.unpack(">h", s)[0]),
+            0xD2: (4, lambda s: struct.unpack(">i", s)[0]),
+            0xD3: (8, lambda s: struct.unpack(">q", s)[0]),
+        }
+        if b in fixed:
+            n, f = fixed[b]
+            return f(data[i : i + n]), i + n
+        sized = {  # type byte: (length bytes, kind)
+            0xC4: (1, "bin"),
+            0xC5: (2, "bin"),
+            0xC6: (4, "bin"),
+            0xD9: (1, "str"),
+            0xDA: (2, "str"),
+            0xDB: (4, "str"),
+            0xDC: (2, "array"),
+            0xDD: (4, "array"),
+            0xDE: (2, "map"),
+            0xDF: (4, "map"),
+        }
+        if b in EXT:  # three.js typed arrays (meshcat's ext types)
+            k = EXT[b]
+            n = int.from_bytes(data[i : i + k], "big") if k else FIXEXT[b]
+            code, raw = data[i + k], data[i + k + 1 : i + k + 1 + n]
+            return Ext(code, raw), i + k + 1 + n
+        if b not in sized:
+            raise ValueError(f"msgpack type 0x{b:02x} not handled")
+        k, kind = sized[b]
+        n = int.from_bytes(data[i : i + k], "big")
+        i += k
+        if kind == "array":
+            return read_array(i, n)
+        if kind == "map":
+            return read_map(i, n)
+        raw = data[i : i + n]
+        return (raw.decode() if kind == "str" else raw), i + n
+
+    def read_array(i, n):
+        out = []
+        for _ in range(n):
+            v, i = read(i)
+            out.append(v)
+        return out, i
+
+    def read_map(i, n):
+        out = {}
+        for _ in range(n):
+            k, i = read(i)
+            v, i = read(i)
+            out[k] = v
+        return out, i
+
+    value, end = read(0)
+    assert end == len(data)
+    return value
+
+
+def test_tension_color_by_hand():
+    blue, green, red = (0, 0, 1), (0, 1, 0), (1, 0, 0)
+    np.testing.assert_allclose(tension_color(0.0, 80.0), blue)
+    np.testing.assert_allclose(tension_color(40.0, 80.0), green)
+    np.testing.assert_allclose(tension_color(80.0, 80.0), red)
+    # ⅛ of the way: halfway from blue to cyan; ⅝: halfway green → yellow.
+    np.testing.assert_allclose(tension_color(10.0, 80.0), (0, 0.5, 1))
+    np.testing.assert_allclose(tension_color(50.0, 80.0), (0.5, 1, 0))
+    np.testing.assert_allclose(tension_color(70.0, 80.0), (1, 0.5, 0))
+    np.testing.assert_allclose(tension_color(-5.0, 80.0), blue)
+    np.testing.assert_allclose(tension_color(500.0, 80.0), red)
+
+
+def test_box_edges_and_frustum():
+    start, end = box_edges([0, 0, 0], [1, 2, 3])
+    assert start.shape == end.shape == (3, 12)
+    lengths = sorted(np.linalg.norm(end - start, axis=0).round(9))
+    assert lengths == [1] * 4 + [2] * 4 + [3] * 4
+    info = CameraInfo(640, 480, 400.0, 400.0, 319.5, 239.5)
+    start, end = frustum_segments(info, depth=0.4)
+    # Corner (−0.5, −0.5) px at depth 0.4 m: x = y·4/3 = −320/400·0.4.
+    np.testing.assert_allclose(end[:, 0], [-0.32, -0.24, 0.4])
+    np.testing.assert_allclose(start[:, :4], 0.0)
+    np.testing.assert_allclose(end[2, 4:], 0.4)
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return make_meshcat()
+
+
+def packed(meshcat, kind, *args):
+    getter = getattr(meshcat, f"_GetPacked{kind}", None)
+    if getter is None:
+        pytest.skip(f"this Drake has no Meshcat._GetPacked{kind}")
+    data = getter(*args)
+    return unpack(data) if data else None
+
+
+def test_visualizer_on_fixed_inputs(meshcat):
+    robot = load_robot()
+    X_PC = RigidTransform(RollPitchYaw(np.pi, 0, 0), [0.0, 0.0, -0.05])
+    X_WT = RigidTransform([0.05, -0.05, 0.0])
+    info = CameraInfo(640, 480, 400.0, 400.0, 319.5, 239.5)
+    visualizer = CdprVisualizer(
+        meshcat,
+        robot,
+        publish_period=0.04,
+        tau_threshold=1.0,
+        X_WT=X_WT,
+        X_PC=X_PC,
+        camera_intrinsics=info,
+        show_estimate=True,
+        prefix="vis_test",
+    )
+    assert visualizer.X_WP_input.get_name() == "X_WP"
+    assert visualizer.tension_input.size() == robot.num_cables
+    assert visualizer.X_WP_hat_input.get_name() == "X_WP_hat"
+    context = visualizer.CreateDefaultContext()
+    X_WP = initial_pose()
+    X_WP_hat = RigidTransform(X_WP.rotation(), X_WP.translation() + [0.02, 0, 0])
+    tau = np.full(robot.num_cables, 20.0)
+    tau[0] = 0.3  # slack
+    tau[1] = np.nan  # an unreadable tension is drawn slack too
+    tau[2] = robot.max_tension / 2
+    visualizer.X_WP_input.FixValue(context, X_WP)
+    visualizer.X_WP_hat_input.FixValue(context, X_WP_hat)
+    visualizer.tension_input.FixValue(context, tau)
+    visualizer.ForcedPublish(context)
+
+    p = visualizer.paths
+    for path in [
+        p["frame"],
+        p["exit_points"] + "/A8",
+        p["platform_box"],
+        p["camera"] + "/frustum",
+        p["tag"] + "/black",
+        p["estimate"] + "/box",
+        visualizer.cable_paths[-1] + "/taut",
+        visualizer.cable_paths[-1] + "/slack",
+    ]:
+        assert meshcat.HasPath(path), path
+
+    def matrix(path):
+        msg = packed(meshcat, "Transform", path)
+        return np.array(msg["matrix"]).reshape(4, 4, order="F")
+
+    np.testing.assert_allclose(matrix(p["platform"]), X_WP.GetAsMatrix4(), atol=1e-12)
+    np.testing.assert_allclose(
+        matrix(p["estimate"]), X_WP_hat.GetAsMatrix4(), atol=1e-12
+    )
+    np.testing.assert_allclose(matrix(p["camera"]), X_PC.GetAsMatrix4(), atol=1e-12)
+
+    def prop(path, name):
+        return packed(meshcat, "Property", path, name)["value"]
+
+    for i in (0, 1):  # slack: the dashed line shows, the cylinder does not
+        c = visualizer.cable_paths[i]
+        assert prop(c + "/taut", "visible") is False
+        assert prop(c + "/slack", "visible") is True
+    c = visualizer.cable_paths[2]
+    assert prop(c + "/taut", "visible") is True
+    assert prop(c + "/slack", "visible") is False
+    rgb = [prop(c + "/taut/<object>", f"material.color[{k}]") for k in "rgb"]
+    np.testing.assert_allclose(rgb, [0.0, 1.0, 0.0])  # half of max: green
+    rgb = [
+        prop(visualizer.cable_paths[3] + "/taut/<object>", f"material.color[{k}]")
+        for k in "rgb"
+    ]
+    np.testing.assert_allclose(rgb, tension_color(20.0, robot.max_tension))
+
+    # The cable's frame starts at A_i, with +z towards B_i, stretched to |AB|.
+    i = 3
+    p_WB = X_WP.multiply(robot.p_PB[i])
+    X_WCi = matrix(visualizer.cable_paths[i])
+    np.testing.assert_allclose(X_WCi[:3, 3], robot.p_WA[i], atol=1e-12)
+    u = (p_WB - robot.p_WA[i]) / np.linalg.norm(p_WB - robot.p_WA[i])
+    np.testing.assert_allclose(X_WCi[:3, 2], u, atol=1e-12)
+    scale = prop(visualizer.cable_paths[i], "scale")
+    np.testing.assert_allclose(scale, [1, 1, np.linalg.norm(p_WB - robot.p_WA[i])])
+
+
+def test_add_visualizer_wires_the_ports(meshcat):
+    robot = load_robot()
+    builder = DiagramBuilder()
+    pose = builder.AddSystem(ConstantValueSource(_value(initial_pose())))
+    tension = builder.AddSystem(ConstantVectorSource(np.full(robot.num_cables, 5.0)))
+    visualizer = add_visualizer(
+        builder,
+        meshcat,
+        robot,
+        pose.get_output_port(),
+        tension.get_output_port(),
+        publish_period=0.1,
+        prefix="wired",
+    )
+    assert visualizer.X_WP_hat_input is None
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    diagram.ForcedPublish(context)
+    assert meshcat.HasPath("/wired/platform/box")
+    assert not meshcat.HasPath("/wired/estimate/box")
+
+
+def _value(X):
+    from pydrake.common.value import AbstractValue
+
+    return AbstractValue.Make(X)
+
+
+def animation_of(html: str) -> dict:
+    """The set_animation command embedded in a Meshcat StaticHtml page."""
+    for b64 in re.findall(
+        r'fetch\("data:application/octet-binary;base64,([^"]*)"', html
+    ):
+        msg = unpack(base64.b64decode(b64))
+        if msg.get("type") == "set_animation":
+            return msg
+    raise AssertionError("no set_animation command in the page")
+
+
+def test_plant_demo_leaves_a_playable_recording(tmp_path):
+    out = tmp_path / "demo"
+    run_dir = run(PlantDemoConfig(duration_s=1.2, log_rate_hz=50.0), out)
+    assert run_dir.meta["status"] == "ok"
+    page = out / "recording.html"
+    size = page.stat().st_size
+    assert 1e6 < size < 20e6, size  # Meshcat's scripts inline, plus the frames
+    html = page.read_text(encoding="utf-8")
+    assert html.startswith("<!DOCTYPE html>")
+    # Self-contained: no script is loaded from anywhere.
+    assert not re.search(r"<script[^>]*\ssrc=", html)
+    tracks = {
+        a["path"]: {t["name"]: t for t in a["clip"]["tracks"]}
+        for a in animation_of(html)["animations"]
+    }
+    assert ".position" in tracks["/cdpr/platform"]
+    keys = tracks["/cdpr/platform"][".position"]["keys"]
+    # 25 frames a second over 1.2 s, the first at t = 0.
+    assert len(keys) == 31
+    assert keys[-1]["time"] == 30
+    assert ".scale" in tracks["/cdpr/cables/C1"]
+    assert ".material.color[g]" in tracks["/cdpr/cables/C3/taut/<object>"]
+    # C1 and C2 are paid out from 0.5 s: their slack form turns on.
+    visible = tracks["/cdpr/cables/C1/slack"][".visible"]["keys"]
+    assert visible[0]["value"] is False and visible[-1]["value"] is True
+
+
+def test_no_record_writes_no_recording(tmp_path):
+    out = tmp_path / "demo"
+    run(PlantDemoConfig(duration_s=0.2, record=False), out)
+    assert not (out / "recording.html").exists()
+    assert (out / "meta.json").exists()
