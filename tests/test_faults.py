@@ -313,3 +313,25 @@ def test_winch_saturation():
         np.abs(signals["cable_velocity_vs"][:, 2]) > 0.005
     )  # it asked for more
     _assert_finite(signals, ["tension_measured"])
+
+
+# --- determinism ----------------------------------------------------------------
+
+
+def test_same_seed_same_signals_bit_for_bit_and_another_seed_differs():
+    """Model errors, sensor bias and noise, and frame drops all come from the
+    seed: the same seed gives the same signals, bit for bit."""
+    fault = "{kind: camera_frame_drop, rate: 0.2}"  # seed: the scenario's
+
+    def signals(seed):
+        scenario = _scenario(fault, duration=1.0)
+        scenario.seed = seed
+        return simulate(scenario)[0]
+
+    a, b, c = signals(3), signals(3), signals(4)
+    assert a.keys() == b.keys()
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        assert a[key].tobytes() == b[key].tobytes(), key
+    assert not np.array_equal(a["tension_measured"], c["tension_measured"])
+    assert not np.array_equal(a["target_visible"], c["target_visible"])
