@@ -25,6 +25,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
 
 from cdpr_drake.robot import Robot
 
@@ -469,3 +470,213 @@ def measure_recording_cost(repeat: int = 3, duration_s: float | None = None):
         static_html_s=html_s,
         recording_bytes=size,
     )
+
+
+# --- The onboard camera's video (rendered mode) ---------------------------------
+
+
+class CameraVideo(LeafSystem):
+    """Saves what the onboard camera saw, annotated: an MP4 video and a
+    contact sheet (PNG) of frames spread over the run.
+
+    Drawn on each frame: the desired tag corners (green, from X_CdT), the
+    detected ones (red, reprojected from the detected pose X_CT, corner 0
+    marked), the path of the detected tag centre so far (yellow) and its
+    desired position (green cross), and the time.
+
+    Input ports:
+      rgb_image (abstract ImageRgba8U): the camera image (rendered mode).
+      X_CT (abstract RigidTransform): the tag pose found in that image
+        (FeatureExtraction's X_CT).
+      visible (1): 1.0 if the tag was found (FeatureExtraction's visible).
+
+    Rate: a periodic publish every `period` seconds, `offset` seconds after
+    the exposures, so that it sees the frame and the detection of the same
+    tick. The video is written as it goes; `finish()` closes it and writes
+    the contact sheet. A sink like a logger: its frames live in this object,
+    not in the context, so use one CameraVideo per simulation.
+    """
+
+    def __init__(
+        self,
+        K: np.ndarray,
+        width: int,
+        height: int,
+        tag_size: float,
+        X_CdT: RigidTransform,
+        period: float,
+        video_path=None,
+        sheet_path=None,
+        offset: float = 0.0,
+        sheet_frames: int = 12,
+        sheet_columns: int = 4,
+        sheet_scale: float = 0.5,
+    ):
+        super().__init__()
+        import cv2  # only the camera video needs OpenCV here
+
+        from cdpr_drake.camera import project_tag_corners
+
+        self._cv2 = cv2
+        self._project = project_tag_corners
+        self._K = np.asarray(K, dtype=float)
+        self._size = (int(width), int(height))
+        self._tag_size = float(tag_size)
+        self._fps = 1.0 / period
+        self._video_path = None if video_path is None else Path(video_path)
+        self._sheet_path = None if sheet_path is None else Path(sheet_path)
+        self._sheet_frames = int(sheet_frames)
+        self._sheet_columns = int(sheet_columns)
+        self._sheet_scale = float(sheet_scale)
+        uv, _ = project_tag_corners(X_CdT, self._K, self._tag_size)
+        self._uv_desired = uv
+        self._o_desired = self._pixel(X_CdT.translation())
+        self._centre_path = []  # the detected tag centre, px
+        self._writer = None
+        self._thumbs = []  # (time, image), decimated to ≤ 2 sheet_frames
+        self._stride = 1
+        self._count = 0
+        self.num_frames = 0
+
+        self.rgb_image_input = self.DeclareAbstractInputPort(
+            "rgb_image", AbstractValue.Make(ImageRgba8U(*self._size))
+        )
+        self.X_CT_input = self.DeclareAbstractInputPort(
+            "X_CT", AbstractValue.Make(RigidTransform())
+        )
+        self.visible_input = self.DeclareVectorInputPort("visible", 1)
+        self.DeclarePeriodicPublishEvent(period, offset, self._on_frame)
+        self.DeclareForcedPublishEvent(self._on_frame)
+
+    @staticmethod
+    def from_camera_config(config, **kwargs) -> "CameraVideo":
+        """From a cdpr_drake.camera.CameraConfig (intrinsics, tag, X_CdT,
+        period)."""
+        k = config.intrinsics
+        return CameraVideo(
+            config.K(),
+            k.width,
+            k.height,
+            config.tag_size_m,
+            config.X_CdT_transform(),
+            config.period_s,
+            **kwargs,
+        )
+
+    def _pixel(self, p_C):
+        K = self._K
+        return (
+            K[0, 0] * p_C[0] / p_C[2] + K[0, 2],
+            K[1, 1] * p_C[1] / p_C[2] + K[1, 2],
+        )
+
+    def annotate(self, rgba: np.ndarray, X_CT, visible: bool, t: float) -> np.ndarray:
+        """The annotated frame (BGR, uint8) of one RGBA image; a visible tag
+        also extends the centre path."""
+        cv2 = self._cv2
+        bgr = cv2.cvtColor(np.ascontiguousarray(rgba), cv2.COLOR_RGBA2BGR)
+        green, red, yellow = (0, 200, 0), (0, 0, 255), (0, 220, 255)
+        # Subpixel drawing: coordinates in 1/16 px (shift = 4).
+        S = 16.0
+
+        def pts(uv):
+            return np.round(np.asarray(uv) * S).astype(np.int32).reshape(-1, 1, 2)
+
+        cv2.polylines(bgr, [pts(self._uv_desired)], True, green, 1, cv2.LINE_AA, 4)
+        u, v = self._o_desired
+        cv2.drawMarker(bgr, (int(round(u)), int(round(v))), green, cv2.MARKER_CROSS, 12)
+        if visible:
+            uv, _ = self._project(X_CT, self._K, self._tag_size)
+            cv2.polylines(bgr, [pts(uv)], True, red, 2, cv2.LINE_AA, 4)
+            c0 = tuple(int(x) for x in np.round(uv[0] * S))
+            cv2.circle(bgr, c0, int(4 * S), red, 2, cv2.LINE_AA, 4)
+            self._centre_path.append(self._pixel(X_CT.translation()))
+        if len(self._centre_path) > 1:
+            cv2.polylines(
+                bgr, [pts(self._centre_path)], False, yellow, 1, cv2.LINE_AA, 4
+            )
+        label = f"t = {t:5.2f} s" + ("" if visible else "  (tag not found)")
+        cv2.putText(bgr, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, yellow, 1)
+        return bgr
+
+    def _on_frame(self, context):
+        t = context.get_time()
+        image = self.rgb_image_input.Eval(context)
+        if not image.data[::16, ::16, 3].any():
+            # Never rendered (a hold's initial all-zero image): Initialize
+            # publishes at t = 0 before the first exposure is taken.
+            return EventStatus.DidNothing()
+        visible = self.visible_input.Eval(context)[0] > 0.5
+        bgr = self.annotate(image.data, self.X_CT_input.Eval(context), visible, t)
+        if self._video_path is not None:
+            if self._writer is None:
+                fourcc = self._cv2.VideoWriter_fourcc(*"mp4v")
+                self._writer = self._cv2.VideoWriter(
+                    str(self._video_path), fourcc, self._fps, self._size
+                )
+            self._writer.write(bgr)
+        self.num_frames += 1
+        # Keep every stride-th frame; halve the kept ones when there are too
+        # many, so a long run never holds more than 2 sheet_frames images.
+        if self._count % self._stride == 0:
+            small = self._cv2.resize(
+                bgr, None, fx=self._sheet_scale, fy=self._sheet_scale
+            )
+            self._thumbs.append((t, small))
+            if len(self._thumbs) > 2 * self._sheet_frames:
+                self._thumbs = self._thumbs[::2]
+                self._stride *= 2
+        self._count += 1
+        return EventStatus.Succeeded()
+
+    def finish(self) -> dict:
+        """Closes the video and writes the contact sheet. Returns the paths
+        written, by kind ("video", "contact_sheet")."""
+        written = {}
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+            written["video"] = self._video_path
+        if self._sheet_path is not None and self._thumbs:
+            pick = np.linspace(0, len(self._thumbs) - 1, self._sheet_frames)
+            chosen = [self._thumbs[i][1] for i in sorted(set(pick.round().astype(int)))]
+            h, w = chosen[0].shape[:2]
+            cols = min(self._sheet_columns, len(chosen))
+            rows = -(-len(chosen) // cols)
+            sheet = np.full((rows * h, cols * w, 3), 255, np.uint8)
+            for n, img in enumerate(chosen):
+                r, c = divmod(n, cols)
+                sheet[r * h : (r + 1) * h, c * w : (c + 1) * w] = img
+            self._cv2.imwrite(str(self._sheet_path), sheet)
+            written["contact_sheet"] = self._sheet_path
+        return written
+
+
+def add_camera_video(
+    builder,
+    camera_config,
+    rgb_image_port,
+    X_CT_port,
+    visible_port,
+    out_dir,
+    offset: float = 0.0,
+    name: str = "CameraVideo",
+) -> CameraVideo:
+    """Adds a CameraVideo writing out_dir/camera.mp4 and
+    out_dir/camera_contact_sheet.png, connected to the rendered camera's
+    image port and FeatureExtraction's X_CT and visible ports. Call its
+    finish() after the simulation."""
+    out_dir = Path(out_dir)
+    video = builder.AddNamedSystem(
+        name,
+        CameraVideo.from_camera_config(
+            camera_config,
+            video_path=out_dir / "camera.mp4",
+            sheet_path=out_dir / "camera_contact_sheet.png",
+            offset=offset,
+        ),
+    )
+    builder.Connect(rgb_image_port, video.rgb_image_input)
+    builder.Connect(X_CT_port, video.X_CT_input)
+    builder.Connect(visible_port, video.visible_input)
+    return video

@@ -316,3 +316,97 @@ def test_no_record_writes_no_recording(tmp_path):
     run(PlantDemoConfig(duration_s=0.2, record=False), out)
     assert not (out / "recording.html").exists()
     assert (out / "meta.json").exists()
+
+
+def test_camera_video_alone(tmp_path):
+    import cv2
+    from pydrake.systems.sensors import ImageRgba8U
+
+    from cdpr_drake.camera import CameraConfig, project_tag_corners
+    from cdpr_drake.visualizer import CameraVideo
+
+    config = CameraConfig()
+    video = CameraVideo.from_camera_config(
+        config,
+        video_path=tmp_path / "camera.mp4",
+        sheet_path=tmp_path / "sheet.png",
+        sheet_frames=6,
+        sheet_columns=3,
+        sheet_scale=0.25,
+    )
+    context = video.CreateDefaultContext()
+    image = ImageRgba8U(640, 480)
+    image.mutable_data[:] = 128
+    blank = ImageRgba8U(640, 480)  # all zero: never rendered, skipped
+    video.rgb_image_input.FixValue(context, blank)
+    video.visible_input.FixValue(context, [0.0])
+    video.X_CT_input.FixValue(context, config.X_CdT_transform())
+    video.ForcedPublish(context)
+    assert video.num_frames == 0
+    X_CdT = config.X_CdT_transform()
+    video.rgb_image_input.FixValue(context, image)
+    video.visible_input.FixValue(context, [1.0])
+    for k in range(30):  # the tag moves 2 mm a frame in Cx
+        X_CT = RigidTransform(X_CdT.rotation(), X_CdT.translation() + [0.002 * k, 0, 0])
+        video.X_CT_input.FixValue(context, X_CT)
+        context.SetTime(0.04 * k)
+        video.ForcedPublish(context)
+    written = video.finish()
+    assert video.num_frames == 30
+    capture = cv2.VideoCapture(str(written["video"]))
+    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 30
+    ok, frame = capture.read()
+    assert ok and frame.shape == (480, 640, 3)
+    sheet = cv2.imread(str(written["contact_sheet"]))
+    assert sheet.shape == (2 * 120, 3 * 160, 3)
+
+    # One annotated frame, by hand: green at a desired corner, red at a
+    # detected one, yellow on the centre path between two detections.
+    X_CT = RigidTransform(X_CdT.rotation(), X_CdT.translation() + [0.03, 0, 0])
+    bgr = video.annotate(image.data, X_CT, True, 1.0)
+    uv_d, _ = project_tag_corners(X_CdT, config.K(), config.tag_size_m)
+    uv, _ = project_tag_corners(X_CT, config.K(), config.tag_size_m)
+
+    def near(uv, test):
+        u, v = np.round(uv).astype(int)
+        patch = bgr[v - 2 : v + 3, u - 2 : u + 3].reshape(-1, 3).astype(int)
+        return any(test(*p) for p in patch)
+
+    assert near(uv_d[1], lambda b, g, r: g > 150 and r < 100 and b < 100)
+    assert near(uv[1], lambda b, g, r: r > 200 and g < 80 and b < 80)
+    bgr = video.annotate(image.data, X_CT, False, 1.04)  # not found: no red
+    assert not near(uv[1], lambda b, g, r: r > 200 and g < 80 and b < 80)
+
+
+def test_camera_video_of_the_rendered_camera(tmp_path):
+    from pydrake.systems.analysis import Simulator
+
+    from cdpr_drake.camera import CameraConfig, add_rendered_camera
+    from cdpr_drake.feature_extraction import FeatureExtraction
+    from cdpr_drake.visualizer import add_camera_video
+
+    config = CameraConfig(mode="rendered")
+    builder = DiagramBuilder()
+    pose = builder.AddSystem(ConstantValueSource(_value(initial_pose())))
+    image = add_rendered_camera(builder, pose.get_output_port(), config)
+    features = builder.AddSystem(FeatureExtraction(config, source="image"))
+    builder.Connect(image, features.rgb_image_input)
+    video = add_camera_video(
+        builder,
+        config,
+        image,
+        features.X_CT_output,
+        features.visible_output,
+        tmp_path,
+    )
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.2)
+    written = video.finish()
+    # t = 0.04, …, 0.2: the publish at t = 0 comes before the first exposure.
+    assert video.num_frames == 5
+    assert written["video"].stat().st_size > 1000
+    assert written["contact_sheet"].exists()
+    context = features.GetMyContextFromRoot(simulator.get_context())
+    assert features.visible_output.Eval(context)[0] == 1.0
+    assert len(video._centre_path) >= 5  # the tag was found in the frames
