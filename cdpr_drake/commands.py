@@ -1,6 +1,7 @@
 """The subcommands of `cdpr-drake`, each a thin layer over the library."""
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -21,6 +22,40 @@ def add_all(sub) -> None:
     p.add_argument("--no-record", action="store_true", help="no recording.html replay")
     p.add_argument("--meshcat", action="store_true", help="live view in Meshcat")
     p.set_defaults(func=plant_demo)
+
+    p = sub.add_parser("run", help="run one closed-loop experiment (E1-E6, ...)")
+    p.add_argument(
+        "experiment",
+        nargs="?",
+        default=None,
+        help="built-in scenario (E1..E6) or a YAML file",
+    )
+    p.add_argument("--scenario-file", default=None, help="a scenario YAML file")
+    p.add_argument("--out", default=None, help="run directory (runs/EXPERIMENT)")
+    p.add_argument("--camera", choices=["geometric", "rendered"], default=None)
+    p.add_argument(
+        "--ideal", action="store_true", help="truth = nominal model, noiseless sensors"
+    )
+    p.add_argument("--duration", type=float, default=None, help="seconds")
+    p.add_argument("--log-rate", type=float, default=None, help="Hz")
+    p.add_argument("--seed", type=int, default=None, help="the scenario's seed")
+    p.add_argument("--tca", dest="tca", action="store_true", default=None)
+    p.add_argument("--no-tca", dest="tca", action="store_false")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario field, YAML syntax (repeatable)",
+    )
+    p.add_argument("--no-record", action="store_true", help="no recording.html replay")
+    p.add_argument("--meshcat", action="store_true", help="live view in Meshcat")
+    p.set_defaults(func=run_experiment)
+
+    p = sub.add_parser("diagram", help="write the Graphviz picture of Fig. 4")
+    p.add_argument("--out", default="fig4.svg", help=".svg, .png or .dot")
+    p.add_argument("experiment", nargs="?", default="E4")
+    p.set_defaults(func=write_diagram)
 
     p = sub.add_parser(
         "workspace", help="trace the static or wrench-feasible workspace"
@@ -73,15 +108,17 @@ def add_all(sub) -> None:
 
 
 def _positive(value, field):
-    if value is not None and not value > 0:
-        raise ConfigError(f"{field}: expected a positive number, got {value}")
+    if value is not None and not (value > 0 and math.isfinite(value)):
+        raise ConfigError(f"{field}: expected a positive finite number, got {value}")
 
 
 def plant_demo(args) -> int:
     from cdpr_drake.plant_demo import PlantDemoConfig, run
+    from cdpr_drake.scenario import load_robot_checked
 
     _positive(args.duration, "--duration")
     _positive(args.log_rate, "--log-rate")
+    load_robot_checked(args.robot)  # bad input is refused before the run
     config = PlantDemoConfig(
         robot=args.robot,
         log_rate_hz=args.log_rate,
@@ -120,6 +157,92 @@ def bench(args) -> int:
     results = run_benchmarks(repeat=args.repeat)
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+def scenario_from_args(args):
+    """The scenario a `run` command line asks for, overrides applied."""
+    from cdpr_drake.scenario import load_scenario
+
+    source = args.scenario_file or args.experiment or "E4"
+    if args.scenario_file and args.experiment:
+        raise ConfigError("experiment: give a name or --scenario-file, not both")
+    overrides = list(args.set)
+    _positive(args.duration, "--duration")
+    _positive(args.log_rate, "--log-rate")
+    if args.camera:
+        overrides.append(f"camera.mode={args.camera}")
+    if args.ideal:
+        overrides.append("ideal=true")
+    if args.duration is not None:
+        overrides.append(f"duration_s={args.duration}")
+    if args.log_rate is not None:
+        overrides.append(f"log_rate_hz={args.log_rate}")
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    if args.tca is not None:
+        overrides.append(f"tca.enabled={'true' if args.tca else 'false'}")
+    if args.no_record:
+        overrides.append("record=false")
+    return load_scenario(source, overrides)
+
+
+def run_experiment(args) -> int:
+    from cdpr_drake.closed_loop import run
+
+    scenario = scenario_from_args(args)
+    out = Path(args.out or f"runs/{scenario.experiment}")
+    meshcat = None
+    if args.meshcat or scenario.record:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()}")
+    from cdpr_drake.runlog import EXIT_STATUS, interrupt_signal
+
+    try:
+        run_dir = run(scenario, out, meshcat=meshcat)
+    except KeyboardInterrupt as e:  # before the simulation loop
+        print(f"cdpr-drake: interrupted ({interrupt_signal(e)})", file=sys.stderr)
+        return EXIT_STATUS[interrupt_signal(e)]
+    meta = run_dir.meta
+    rtf = meta.get("real_time_factor")
+    print(
+        f"{scenario.experiment}: {meta['status']}"
+        + (f" ({meta['failure']})" if meta.get("failure") else "")
+        + f", {meta['sim_time_s']:.2f} s simulated"
+        + (f" at {rtf:.1f}x real time" if rtf else "")
+        + f" -> {run_dir.path}"
+    )
+    if meta["status"] == "interrupted":
+        return EXIT_STATUS[meta.get("signal", "SIGINT")]
+    return 0 if meta["status"] == "ok" else 1
+
+
+def write_diagram(args) -> int:
+    import shutil
+    import subprocess
+
+    from cdpr_drake.closed_loop import make_diagram
+    from cdpr_drake.scenario import load_scenario
+
+    diagram, _ = make_diagram(load_scenario(args.experiment))
+    dot = diagram.GetGraphvizString(max_depth=1)
+    out = Path(args.out)
+    if out.suffix == ".dot":
+        out.write_text(dot)
+    else:
+        if shutil.which("dot") is None:
+            raise ConfigError(
+                f"--out {out}: rendering {out.suffix} needs Graphviz's `dot` "
+                "(apt-get install graphviz); use a .dot file instead"
+            )
+        fmt = out.suffix.lstrip(".") or "svg"
+        subprocess.run(
+            ["dot", f"-T{fmt}", "-o", str(out)], input=dot.encode(), check=True
+        )
+    print(f"diagram: {out}")
     return 0
 
 
