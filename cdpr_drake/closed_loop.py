@@ -149,6 +149,8 @@ class Handles:
     initial_lengths: np.ndarray
     # The fault systems inserted, by place: "camera", "sensor", "winch", "cable".
     faults: dict = dataclasses.field(default_factory=dict)
+    # The rendered camera's annotated video, when make_diagram got an out_dir.
+    camera_video: object = None
 
 
 def initial_lengths(scenario: Scenario, robot: Robot) -> np.ndarray:
@@ -200,8 +202,14 @@ def desired_features(scenario: Scenario) -> np.ndarray:
     return s
 
 
-def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None):
-    """Builds Fig. 4 from a scenario. Returns (diagram, Handles)."""
+def make_diagram(
+    scenario: Scenario, models: Models | None = None, meshcat=None, out_dir=None
+):
+    """Builds Fig. 4 from a scenario. Returns (diagram, Handles).
+
+    With a Meshcat, the run is drawn there (and can be recorded); with an
+    out_dir, a rendered camera's frames are also saved there as an annotated
+    video and a contact sheet."""
     scenario.validate()
     models = models or make_models(scenario)
     robot, nominal = models.true_robot, models.nominal_robot
@@ -219,6 +227,7 @@ def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None)
     nominal_camera = dataclasses.replace(scenario.camera, period_s=T)
 
     builder = DiagramBuilder()
+    camera_video = None
     plant = builder.AddNamedSystem("CablePlant", CablePlant(robot))
     winches = builder.AddNamedSystem(
         "Winches", Winches.from_robot(robot, initial_lengths=lengths0)
@@ -254,6 +263,18 @@ def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None)
             builder.Connect(image, camera_faults.rgb_image_input)
             image = camera_faults.rgb_image_output
         builder.Connect(image, features.rgb_image_input)
+        if out_dir is not None:
+            from cdpr_drake.visualizer import add_camera_video
+
+            camera_video = add_camera_video(
+                builder,
+                nominal_camera,
+                image,
+                features.X_CT_output,
+                features.visible_output,
+                out_dir,
+                offset=latency / 2,
+            )
     else:
         camera = builder.AddNamedSystem("Camera", GeometricCamera(true_camera))
         builder.Connect(plant.X_WP_output, camera.X_WP_input)
@@ -350,6 +371,8 @@ def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None)
         "p_WP_hat": estimator.p_WP_hat_output,
         "quat_WP_hat": estimator.quat_WP_hat_output,
         "features": features.features_output,
+        "depth": features.depth_output,
+        "theta_u_CdC": features.theta_u_output,
         "image_point": features.image_point_output,
         "target_visible": features.visible_output,
         "stability": monitor.stability_output,
@@ -390,6 +413,7 @@ def make_diagram(scenario: Scenario, models: Models | None = None, meshcat=None)
         s_desired=s_star,
         initial_lengths=lengths0,
         faults=fault_systems,
+        camera_video=camera_video,
     )
     return diagram, handles
 
@@ -488,11 +512,12 @@ def logged_signals(handles: Handles, root_context, s_desired) -> dict:
     signals["stability_min_eig"] = stability[:, 0]
     signals["n_taut"] = stability[:, 1].astype(int)
     signals["target_visible"] = signals["target_visible"][:, 0] > 0.5
+    signals["depth"] = signals["depth"][:, 0]
     signals["features_desired"] = np.asarray(s_desired)
     return signals
 
 
-def simulate(scenario: Scenario, meshcat=None, label=None, models=None):
+def simulate(scenario: Scenario, meshcat=None, label=None, models=None, out_dir=None):
     """Builds and simulates a scenario; returns (signals, outcome dict, Handles).
 
     Every way out of the simulation loop keeps the signals logged so far:
@@ -500,7 +525,7 @@ def simulate(scenario: Scenario, meshcat=None, label=None, models=None):
     failure or an exception from a block gives "failed" with the reason (and
     the exception's type and traceback in outcome["error"]).
     """
-    diagram, h = make_diagram(scenario, models=models, meshcat=meshcat)
+    diagram, h = make_diagram(scenario, models=models, meshcat=meshcat, out_dir=out_dir)
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
     root = simulator.get_mutable_context()
@@ -509,8 +534,10 @@ def simulate(scenario: Scenario, meshcat=None, label=None, models=None):
     ending = _Ending(scenario, h, diagram)
     simulator.set_monitor(ending)
     status, failure, wall, extra = "ok", None, 0.0, {}
-    if meshcat is not None:
-        meshcat.StartRecording(frames_per_second=25.0)
+    if meshcat is not None and scenario.record:
+        from cdpr_drake.visualizer import start_recording
+
+        start_recording(meshcat)
     start = time.perf_counter()
     try:
         simulator.Initialize()
@@ -530,6 +557,10 @@ def simulate(scenario: Scenario, meshcat=None, label=None, models=None):
     wall = wall or (time.perf_counter() - start)
     with signals_ignored():
         signals = logged_signals(h, root, h.s_desired)
+        if h.camera_video is not None:
+            extra["camera_video"] = {
+                k: str(v) for k, v in h.camera_video.finish().items()
+            }
     outcome = {
         "status": status,
         "failure": failure,
@@ -570,12 +601,17 @@ def _run_into(run_dir: RunDirectory, scenario: Scenario, models, meshcat) -> Non
             robot=models.true_robot.to_meta(),
             nominal_robot=models.nominal_robot.to_meta(),
             gravity=GRAVITY_W.tolist(),
+            # 4×4 matrices: what analysis needs to redo eq. 10 offline.
+            true_X_PC=models.true_X_PC.GetAsMatrix4().tolist(),
+            nominal_X_PC=models.nominal_X_PC.GetAsMatrix4().tolist(),
             model_error_samples={
                 k: np.asarray(v).tolist() for k, v in models.samples.items()
             },
         )
         run_dir.write_meta()
-        signals, outcome, _ = simulate(scenario, meshcat=meshcat, models=models)
+        signals, outcome, _ = simulate(
+            scenario, meshcat=meshcat, models=models, out_dir=run_dir.path
+        )
     except BaseException as e:
         # Before or outside the simulation loop: nothing was logged yet.
         with signals_ignored():
@@ -594,6 +630,10 @@ def _run_into(run_dir: RunDirectory, scenario: Scenario, models, meshcat) -> Non
         raise
     with signals_ignored():
         run_dir.write_signals(signals)
+        if meshcat is not None and scenario.record:
+            from cdpr_drake.visualizer import write_recording
+
+            write_recording(meshcat, run_dir.path / "recording.html")
         status = outcome.pop("status")
         failure = outcome.pop("failure")
         run_dir.finish(status, failure, **outcome)

@@ -194,9 +194,9 @@ def run_experiment(args) -> int:
     out = Path(args.out or f"runs/{scenario.experiment}")
     meshcat = None
     if args.meshcat or scenario.record:
-        from pydrake.geometry import StartMeshcat
+        from cdpr_drake.visualizer import make_meshcat
 
-        meshcat = StartMeshcat()
+        meshcat = make_meshcat()
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}")
     from cdpr_drake.runlog import EXIT_STATUS, interrupt_signal

@@ -53,11 +53,21 @@ def _git_commit():
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
-def _atomic_write(path: Path, write) -> None:
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_FILE_MODE = 0o666 & ~_umask()
+
+
+def atomic_write(path: Path, write) -> None:
     """Writes through a temporary file in the same folder, then renames, so a
-    crash never leaves a truncated file."""
+    crash never leaves a truncated file. `write(f)` gets the binary file."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.chmod(tmp, _FILE_MODE)  # mkstemp makes 0600; run files are for sharing
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
@@ -86,12 +96,12 @@ def _jsonable(value):
 
 def write_json(path: Path, data: dict) -> None:
     text = json.dumps(_jsonable(data), indent=2, sort_keys=False) + "\n"
-    _atomic_write(path, lambda f: f.write(text.encode()))
+    atomic_write(path, lambda f: f.write(text.encode()))
 
 
 def write_signals(path: Path, signals: dict) -> None:
     arrays = {k: np.asarray(v) for k, v in signals.items()}
-    _atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+    atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
 
 
 class RunDirectory:

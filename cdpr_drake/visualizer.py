@@ -28,6 +28,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from cdpr_drake.robot import Robot
+from cdpr_drake.runlog import atomic_write
 
 # The jet-like colormap of cable tension: evenly spaced stops at 0, ¼, ½, ¾
 # and 1 of the maximum tension (blue, cyan, green, yellow, red).
@@ -369,16 +370,7 @@ def write_recording(meshcat: Meshcat, path) -> Path:
     meshcat.StopRecording()
     meshcat.PublishRecording()
     html = meshcat.StaticHtml()
-    with tempfile.NamedTemporaryFile(
-        "w",
-        encoding="utf-8",
-        dir=path.parent,
-        prefix=f".{path.name}.",
-        suffix=".tmp",
-        delete=False,
-    ) as f:
-        f.write(html)
-    Path(f.name).replace(path)
+    atomic_write(path, lambda f: f.write(html.encode("utf-8")))
     return path
 
 

@@ -143,3 +143,15 @@ def test_diagram_names_the_blocks_of_fig4(tmp_path):
         r = _cli("diagram", "--out", str(svg))
         assert r.returncode == 0, r.stderr
         assert "<svg" in svg.read_text()
+
+
+def test_run_leaves_a_replay_and_readable_files(tmp_path):
+    out = tmp_path / "rec"
+    r = _cli("run", "E2", "--out", str(out), "--duration", "1")
+    assert r.returncode == 0, r.stderr
+    html = (out / "recording.html").read_text()
+    assert len(html) > 100_000 and "<script" in html
+    meta = json.loads((out / "meta.json").read_text())
+    assert np.asarray(meta["true_X_PC"]).shape == (4, 4)
+    for name in ("meta.json", "signals.npz", "recording.html"):
+        assert (out / name).stat().st_mode & 0o044 == 0o044, name  # group/other read
