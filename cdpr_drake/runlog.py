@@ -19,6 +19,31 @@ from pathlib import Path
 
 import numpy as np
 
+# The per-sample signals of a closed-loop run's signals.npz, as the README
+# documents them (each has one row per sample; features_desired is extra).
+RUN_SIGNALS = (
+    "t",
+    "cable_length",
+    "cable_velocity",
+    "cable_velocity_vs",
+    "cable_velocity_tca",
+    "tension_true",
+    "tension_measured",
+    "p_WP",
+    "quat_WP",
+    "v_WP",
+    "w_WP",
+    "p_WP_hat",
+    "quat_WP_hat",
+    "features",
+    "depth",
+    "theta_u_CdC",
+    "image_point",
+    "target_visible",
+    "n_taut",
+    "stability_min_eig",
+)
+
 
 def versions() -> dict:
     def pkg(name):

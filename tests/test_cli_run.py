@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from cdpr_drake.runlog import read_run
+from cdpr_drake.runlog import RUN_SIGNALS, read_run
 
 
 def _cli(*args, timeout=300):
@@ -51,24 +51,7 @@ def test_run_writes_the_documented_run_directory(tmp_path):
         assert key in meta, key
     n = len(s["t"])
     assert n == 101
-    for key in [
-        "cable_length",
-        "cable_velocity_vs",
-        "cable_velocity_tca",
-        "tension_true",
-        "tension_measured",
-        "p_WP",
-        "quat_WP",
-        "v_WP",
-        "w_WP",
-        "p_WP_hat",
-        "quat_WP_hat",
-        "features",
-        "image_point",
-        "target_visible",
-        "n_taut",
-        "stability_min_eig",
-    ]:
+    for key in RUN_SIGNALS:
         assert s[key].shape[0] == n, key
     assert s["features_desired"].shape == (6,)
     assert s["target_visible"].dtype == bool

@@ -14,6 +14,7 @@ from cdpr_drake.closed_loop import (
     simulate,
 )
 from cdpr_drake.features import features_from_pose
+from cdpr_drake.runlog import RUN_SIGNALS
 from cdpr_drake.scenario import load_scenario, make_models
 
 FIG4 = [
@@ -174,24 +175,7 @@ def test_logged_signals_are_complete_and_finite(experiments):
     signals, _, _ = experiments["E4"]
     n = len(signals["t"])
     assert n == pytest.approx(10 * 25 + 1, abs=1)
-    for key in [
-        "cable_length",
-        "cable_velocity_vs",
-        "cable_velocity_tca",
-        "tension_true",
-        "tension_measured",
-        "p_WP",
-        "quat_WP",
-        "v_WP",
-        "w_WP",
-        "p_WP_hat",
-        "quat_WP_hat",
-        "features",
-        "image_point",
-        "target_visible",
-        "n_taut",
-        "stability_min_eig",
-    ]:
+    for key in RUN_SIGNALS:
         assert len(signals[key]) == n, key
         assert np.all(np.isfinite(signals[key])), key
     assert signals["features_desired"].shape == (6,)

@@ -19,27 +19,16 @@ from cdpr_drake.faults import (
     WinchFaults,
     validate_faults,
 )
-from cdpr_drake.runlog import read_run
+from cdpr_drake.runlog import RUN_SIGNALS, read_run
 from cdpr_drake.scenario import load_scenario
 
 DURATION = 2.0
 # Signals that are finite in every run, whatever the fault (NaN sensor
 # readings are logged as read, so tension_measured is checked separately).
 FINITE = [
-    "cable_length",
-    "cable_velocity",
-    "cable_velocity_vs",
-    "cable_velocity_tca",
-    "tension_true",
-    "p_WP",
-    "quat_WP",
-    "v_WP",
-    "w_WP",
-    "p_WP_hat",
-    "quat_WP_hat",
-    "features",
-    "image_point",
-    "stability_min_eig",
+    k
+    for k in RUN_SIGNALS
+    if k not in ("t", "tension_measured", "target_visible", "n_taut")
 ]
 
 
