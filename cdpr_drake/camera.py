@@ -43,12 +43,12 @@ from pydrake.geometry import (
     SceneGraph,
 )
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import ZeroOrderHold
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
 
 from cdpr_drake.errors import ConfigError
 from cdpr_drake.kinematics import pose_from_xyz_rxyz_deg
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.tag import tag_corners_T, tag_mesh_path
 
 
@@ -194,7 +194,7 @@ def tag_in_view(
     )
 
 
-class GeometricCamera(LeafSystem):
+class GeometricCamera(DiscreteLeafSystem):
     """An ideal pinhole camera that sees only the tag's four corners.
 
     Input ports:
@@ -271,7 +271,7 @@ class GeometricCamera(LeafSystem):
         output.SetAtIndex(0, context.get_discrete_state(self._state).value()[8])
 
 
-class PlatformPoseToGeometry(LeafSystem):
+class PlatformPoseToGeometry(DiscreteLeafSystem):
     """Turns the platform pose into the FramePoseVector that SceneGraph needs
     for the platform frame that carries the camera.
 

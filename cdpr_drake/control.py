@@ -21,11 +21,11 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
 
 from cdpr_drake.errors import ConfigError
 from cdpr_drake.features import drake_twist, interaction_matrix_inverse, skew
 from cdpr_drake.kinematics import jacobian
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.robot import Robot
 
 # The permutation between the two twist orders: [v; ω] = TWIST_SWAP [ω; v] and
@@ -115,7 +115,7 @@ class AdaptiveGain:
         return a * math.exp(-self.slope_at_zero * x / a) + self.gain_at_infinity
 
 
-class VisualServoLaw(LeafSystem):
+class VisualServoLaw(DiscreteLeafSystem):
     """The 2½D visual servoing law, eq. 2. Discrete, period `period` (25 Hz).
 
     Input ports:
@@ -216,7 +216,7 @@ class VisualServoLaw(LeafSystem):
         )
 
 
-class Adjoint(LeafSystem):
+class Adjoint(DiscreteLeafSystem):
     """Camera twist to platform twist, eq. 3–4, with the estimated (nominal)
     camera mount X_PC. Stateless, direct feedthrough.
 
@@ -258,7 +258,7 @@ class Adjoint(LeafSystem):
         output.set_value(self._A_d @ self.V_C_C_input.Eval(context))  # eq. 3
 
 
-class CableJacobian(LeafSystem):
+class CableJacobian(DiscreteLeafSystem):
     """Platform twist to cable velocities, eq. 5–6, with the nominal robot and
     the estimated pose. Stateless, direct feedthrough.
 
@@ -338,7 +338,7 @@ def _quaternion_product(a, b) -> np.ndarray:
     )
 
 
-class PoseEstimator(LeafSystem):
+class PoseEstimator(DiscreteLeafSystem):
     """Coarse platform pose estimate by integrating the commanded platform
     twist from the known initial pose (paper Sec. II). Discrete, period
     `period` (25 Hz).

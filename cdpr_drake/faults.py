@@ -51,10 +51,10 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from cdpr_drake.errors import ConfigError
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 
 SENSOR_KINDS = ("sensor_dropout", "sensor_nan", "sensor_stuck")
 CAMERA_KINDS = ("camera_frame_drop", "tag_occlusion")
@@ -166,7 +166,7 @@ def _real(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-class _SwitchedFaults(LeafSystem):
+class _SwitchedFaults(DiscreteLeafSystem):
     """Base of the fault systems that switch by events: a discrete state
     `active` (one flag per fault), set at initialisation and by one-shot
     events at every t_start and t_end."""
@@ -350,7 +350,7 @@ class WinchFaults(_SwitchedFaults):
         output.SetFromVector(u)
 
 
-class CameraFaults(LeafSystem):
+class CameraFaults(DiscreteLeafSystem):
     """Lost camera frames, between the camera and FeatureExtraction. No state;
     direct feedthrough.
 

@@ -5,12 +5,12 @@ import cv2
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from cdpr_drake.camera import CameraConfig
 from cdpr_drake.errors import ConfigError
 from cdpr_drake.features import features_from_pose
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.tag import tag_corners_T, tag_dictionary
 
 
@@ -63,7 +63,7 @@ _S, _Z, _TU, _O, _VIS, _X = (
 )
 
 
-class FeatureExtraction(LeafSystem):
+class FeatureExtraction(DiscreteLeafSystem):
     """Detects the tag, estimates its pose and computes the 2½D features.
 
     Input ports, by `source`:

@@ -7,9 +7,10 @@ with the range, accuracy and repeatability of DESIGN.md section 4.
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector
 
 from cdpr_drake.errors import ConfigError
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.robot import Robot
 
 # spawn_key prefixes of the two random streams derived from the seed.
@@ -17,7 +18,7 @@ _BIAS_STREAM = 0
 _NOISE_STREAM = 1
 
 
-class TensionSensors(LeafSystem):
+class TensionSensors(DiscreteLeafSystem):
     """m tension sensors, sampled periodically and held. Discrete.
 
     Input port:

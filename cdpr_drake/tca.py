@@ -3,9 +3,9 @@
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from cdpr_drake.errors import ConfigError
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 
 
 def _finite(value, field: str) -> float:
@@ -35,7 +35,7 @@ def tension_correction(tension_measured, tau_threshold: float, k_c: float):
     return delta_l_dot
 
 
-class TensionCorrection(LeafSystem):
+class TensionCorrection(DiscreteLeafSystem):
     """Cable velocity correction from measured tensions, eq. 11. Discrete, its
     own period `period` (the TCA loop: 25 Hz in the paper's experiments, up
     to 512 Hz).

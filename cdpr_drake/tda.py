@@ -36,11 +36,11 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import LeafSystem
 from scipy.optimize import linprog
 
 from cdpr_drake.errors import ConfigError
 from cdpr_drake.kinematics import GRAVITY_W, gravity_wrench, wrench_matrix
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.robot import Robot
 
 
@@ -185,7 +185,7 @@ def tension_distribution(
     return distribute_tensions(wrench_matrix(robot, X_WP), w, tau_lb, tau_max, tau_ref)
 
 
-class TensionDistribution(LeafSystem):
+class TensionDistribution(DiscreteLeafSystem):
     """The TDA at the estimated pose, discrete with period `period`.
 
     Input port:
@@ -286,7 +286,7 @@ def length_correction(
     return delta_l_dot
 
 
-class TdaLengthCorrection(LeafSystem):
+class TdaLengthCorrection(DiscreteLeafSystem):
     """Kraus-style cable velocity correction towards the TDA's tensions,
     discrete with period `period`, held output (like TensionCorrection).
 

@@ -24,9 +24,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus
 from pydrake.systems.sensors import ImageRgba8U
 
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.robot import Robot
 from cdpr_drake.runlog import atomic_write
 
@@ -122,7 +123,7 @@ def _dashes(n: int):
     )
 
 
-class CdprVisualizer(LeafSystem):
+class CdprVisualizer(DiscreteLeafSystem):
     """Draws a CDPR in Meshcat.
 
     Input ports:
@@ -467,7 +468,7 @@ def measure_recording_cost(repeat: int = 3, duration_s: float | None = None):
 # --- The onboard camera's video (rendered mode) ---------------------------------
 
 
-class CameraVideo(LeafSystem):
+class CameraVideo(DiscreteLeafSystem):
     """Saves what the onboard camera saw, annotated: an MP4 video and a
     contact sheet (PNG) of frames spread over the run.
 
