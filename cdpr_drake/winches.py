@@ -81,11 +81,6 @@ class Winches(LeafSystem):
         x0[:m] = l0
         # The model vector is the default state of every new context.
         self.DeclareContinuousState(BasicVector(x0))
-        # Scratch for the derivative: the callback runs at the integrator rate,
-        # so it works in place instead of allocating temporaries. Shared by all
-        # contexts, which is safe because it is copied out before returning.
-        self._u = np.empty(m)
-        self._a = np.empty(m)
 
         self.cable_velocity_command_input = self.DeclareVectorInputPort(
             "cable_velocity_command", m
@@ -142,24 +137,22 @@ class Winches(LeafSystem):
         context.SetContinuousState(x)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        u = np.clip(
-            self.cable_velocity_command_input.Eval(context),
-            -self._v_max,
-            self._v_max,
-            out=self._u,
-        )
+        # Scalar Python on lists, clamped with comparisons: this runs at every
+        # derivative evaluation, and np.clip (or min/max) on m numbers cost
+        # several times the rest (issue 6). A NaN command stays NaN.
+        v_max, a_max, T = self._v_max, self._a_max, self._T
+        command = self.cable_velocity_command_input.EvalBasicVector(context)
+        u = [
+            v_max if c > v_max else -v_max if c < -v_max else c
+            for c in command.value().tolist()
+        ]
         if not self._has_velocity_state:
-            derivatives.get_mutable_vector().SetFromVector(u)
+            derivatives.SetFromVector(np.array(u))
             return
-        m = self._m
-        # value() and get_mutable_value() are views of the context's state and
-        # of the derivative vector, so nothing here is copied or allocated.
-        ldot = context.get_continuous_state_vector().value()[m:]
-        xdot = derivatives.get_mutable_vector().get_mutable_value()
-        xdot[:m] = ldot
-        a = np.subtract(u, ldot, out=self._a)
-        a /= self._T
-        np.clip(a, -self._a_max, self._a_max, out=xdot[m:])
+        ldot = context.get_continuous_state_vector().value()[self._m :].tolist()
+        accel = [(ui - vi) / T for ui, vi in zip(u, ldot, strict=True)]
+        accel = [a_max if a > a_max else -a_max if a < -a_max else a for a in accel]
+        derivatives.SetFromVector(np.array(ldot + accel))
 
     def _calc_length(self, context, output):
         x = context.get_continuous_state_vector().value()
