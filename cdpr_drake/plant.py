@@ -57,6 +57,11 @@ class CablePlant(LeafSystem):
         self._B = robot.p_PB.tolist()
         self._EA = robot.EA.tolist()
         self._c = robot.damping.tolist()
+        # One flat tuple per cable, for the loop in _dynamics.
+        self._cables = [
+            (*a, *b, ea, c)
+            for a, b, ea, c in zip(self._A, self._B, self._EA, self._c, strict=True)
+        ]
         self._mass = float(robot.mass)
         self._com = robot.p_PScm.tolist()
         self._I = robot.I_Scm_P.tolist()
@@ -116,10 +121,7 @@ class CablePlant(LeafSystem):
         tensions = []
         fx = fy = fz = 0.0  # net cable force
         tx = ty = tz = 0.0  # net cable torque about the CoM
-        for i in range(self._m):
-            li = l[i]
-            ax, ay, az = self._A[i]
-            bx, by, bz = self._B[i]
+        for (ax, ay, az, bx, by, bz, EA, c), li in zip(self._cables, l, strict=True):
             rx = r00 * bx + r01 * by + r02 * bz  # p_PBi in W
             ry = r10 * bx + r11 * by + r12 * bz
             rz = r20 * bx + r21 * by + r22 * bz
@@ -137,7 +139,7 @@ class CablePlant(LeafSystem):
                 + uy * (vy + wz * rx - wx * rz)
                 + uz * (vz + wx * ry - wy * rx)
             )
-            tau = self._EA[i] / li * (d - li) + self._c[i] * d_dot
+            tau = EA / li * (d - li) + c * d_dot
             if tau <= 0.0:  # damping may not make a cable push
                 tensions.append(0.0)
                 continue
@@ -204,8 +206,10 @@ class CablePlant(LeafSystem):
         ]
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        x = context.get_continuous_state_vector().CopyToVector().tolist()
-        l = self.cable_length_input.Eval(context).tolist()
+        # value() and EvalBasicVector() are views: the cheapest way from the
+        # context to Python floats (CopyToVector and Eval copy first).
+        x = context.get_continuous_state_vector().value().tolist()
+        l = self.cable_length_input.EvalBasicVector(context).value().tolist()
         derivatives.SetFromVector(np.array(self._dynamics(x, l)))
 
     def _calc_X_WP(self, context, value):
