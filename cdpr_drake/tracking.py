@@ -79,7 +79,7 @@ from cdpr_drake.streamlog import StreamLogger
 from cdpr_drake.tca import TensionCorrection
 from cdpr_drake.winches import Winches
 
-# --- configuration ---------------------------------------------------------------
+# --- configuration -----------------------------------------------------------
 
 
 @dataclasses.dataclass
@@ -137,6 +137,11 @@ class TrackingScenario(Scenario):
     tension_limit_N: float | None = None
     # Rows per signal chunk on disk (and the in-memory buffer's size).
     chunk_rows: int = 1000
+    # The estimator's initial error, m in W (0: it starts at the true start
+    # pose of the nominal model), to test how the known tag removes it.
+    initial_estimate_error_m: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0, 0.0]
+    )
 
     def resolved(self) -> "TrackingScenario":
         """A copy with the derived fields set: initial_pose (the platform pose
@@ -150,9 +155,10 @@ class TrackingScenario(Scenario):
         pose = _pose_config(X_WP0)
         duration = self.duration_s
         if self.laps is not None:
-            # Half a control period past the last lap's end, so it is counted.
+            # Two control periods past the last lap's end, so that the
+            # monitor's check (once a period) sees it.
             duration = min(
-                duration, track.time_of_laps(self.laps) + 0.5 / self.control_rate_hz
+                duration, track.time_of_laps(self.laps) + 2.0 / self.control_rate_hz
             )
         return dataclasses.replace(
             self,
@@ -169,7 +175,8 @@ class TrackingScenario(Scenario):
         t = self.track
         if t.shape not in ("ellipse", "rounded_rectangle"):
             raise ConfigError(
-                f"track.shape: expected 'ellipse' or 'rounded_rectangle', got {t.shape!r}"
+                "track.shape: expected 'ellipse' or 'rounded_rectangle', got "
+                f"{t.shape!r}"
             )
         if len(t.center_xy) != 2 or len(t.semi_axes_m) != 2:
             raise ConfigError("track.center_xy, track.semi_axes_m: expected 2 numbers")
@@ -186,7 +193,8 @@ class TrackingScenario(Scenario):
             )
         if not (t.speed_m_per_s > 0 and math.isfinite(t.speed_m_per_s)):
             raise ConfigError(
-                f"track.speed_m_per_s: expected a positive number, got {t.speed_m_per_s}"
+                "track.speed_m_per_s: expected a positive number, got "
+                f"{t.speed_m_per_s}"
             )
         if self.laps is not None and (isinstance(self.laps, bool) or self.laps < 1):
             raise ConfigError(f"laps: expected a whole number ≥ 1, got {self.laps}")
@@ -203,8 +211,10 @@ class TrackingScenario(Scenario):
         for name in ("stability_lost_timeout_s", "stability_check_period_s"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"{name}: expected a positive number")
+        if len(self.initial_estimate_error_m) != 3:
+            raise ConfigError("initial_estimate_error_m: expected 3 numbers")
         if self.tension_limit_N is not None and not self.tension_limit_N > 0:
-            raise ConfigError(f"tension_limit_N: expected a positive number")
+            raise ConfigError("tension_limit_N: expected a positive number")
 
 
 def load_tracking_scenario(name_or_path: str = "tracking", overrides=()):
@@ -229,7 +239,7 @@ def load_tracking_scenario(name_or_path: str = "tracking", overrides=()):
     return scenario
 
 
-# --- the track and the lap counter -------------------------------------------------
+# --- the track and the lap counter -------------------------------------------
 
 
 class Track:
@@ -282,21 +292,18 @@ class Track:
 
 def _rounded_rectangle(a, b, r, u):
     """Points of a rounded rectangle of half-sizes a, b and corner radius r,
-    by the angle u of a ray from the centre (a star-shaped curve)."""
+    by the angle u of a ray from the centre (the curve is star-shaped): the
+    points at distance r from the rectangle of half-sizes a − r, b − r,
+    found by bisection along each ray."""
     c, s = np.cos(u), np.sin(u)
-    # The support of the rectangle shrunk by r, plus a circle of radius r:
-    # intersect the ray with the Minkowski sum (solved per ray).
-    out = np.empty((len(u), 2))
-    ax, by = a - r, b - r
-    for k, (ck, sk) in enumerate(zip(c, s, strict=True)):
-        lo, hi = 0.0, a + b
-        for _ in range(60):  # bisection on the ray's length
-            mid = 0.5 * (lo + hi)
-            px, py = mid * ck, mid * sk
-            dx, dy = max(abs(px) - ax, 0.0), max(abs(py) - by, 0.0)
-            lo, hi = (mid, hi) if dx * dx + dy * dy < r * r else (lo, mid)
-        out[k] = [lo * ck, lo * sk]
-    return out
+    lo, hi = np.zeros_like(u), np.full_like(u, a + b)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        dx = np.maximum(np.abs(mid * c) - (a - r), 0.0)
+        dy = np.maximum(np.abs(mid * s) - (b - r), 0.0)
+        inside = dx * dx + dy * dy < r * r
+        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
+    return np.stack([lo * c, lo * s], axis=1)
 
 
 class LapCounter:
@@ -343,7 +350,7 @@ def path_tensions(scenario: TrackingScenario, robot, samples: int = 72):
     return out
 
 
-# --- the blocks of the tracking diagram ----------------------------------------------
+# --- the blocks of the tracking diagram --------------------------------------
 
 
 class MobileRobot(LeafSystem):
@@ -546,7 +553,7 @@ class TrackingStabilityMonitor(StabilityMonitor):
         output.SetFromVector([min_eig, n_taut])
 
 
-# --- the diagram -------------------------------------------------------------------------
+# --- the diagram -------------------------------------------------------------
 
 
 @dataclasses.dataclass
@@ -587,6 +594,7 @@ def make_tracking_diagram(
     X_WP0 = scenario.initial_pose.to_rigid_transform("initial_pose")
     lengths0 = initial_lengths(scenario, robot)
     s_star = desired_features(scenario)
+    dp_WP0_hat = np.asarray(scenario.initial_estimate_error_m, dtype=float)
     track = Track(scenario.track)
     fixed = scenario.fixed_tag
     X_WT2 = fixed.X_WT.to_rigid_transform("fixed_tag.X_WT") if fixed.enabled else None
@@ -628,7 +636,12 @@ def make_tracking_diagram(
     jac = b.AddNamedSystem("CableJacobian", CableJacobian(nominal))
     estimator = b.AddNamedSystem(
         "PoseEstimator",
-        PoseEstimator(T, X_WP0, with_correction=fixed.enabled, offset=latency),
+        PoseEstimator(
+            T,
+            RigidTransform(X_WP0.rotation(), X_WP0.translation() + dp_WP0_hat),
+            with_correction=fixed.enabled,
+            offset=latency,
+        ),
     )
     fixed_features = correction = None
     if fixed.enabled:
@@ -734,7 +747,7 @@ def make_tracking_diagram(
     )
 
 
-# --- the run: lap statistics, failures, outcome ------------------------------------------
+# --- the run: lap statistics, failures, outcome ------------------------------
 
 
 def _rotation_angle(R) -> float:
@@ -822,6 +835,7 @@ class _TrackingEnding:
         self.counter = LapCounter(scenario.track.start_phase)
         self.laps: list[dict] = []
         self.current = None
+        self.pose_error_sum, self.samples = 0.0, 0
         self.tau_limit = scenario.tension_limit_N or h.models.true_robot.max_tension
         self.tau_t = scenario.tca.tau_threshold_N
         self.f_px = scenario.camera.intrinsics.fx
@@ -851,7 +865,8 @@ class _TrackingEnding:
         speed = float(np.linalg.norm(x[10:13]))
         if speed > end.max_speed_m_per_s:
             return self._fail(
-                f"the platform is unstable: it moved at {speed:.2f} m/s at t = {t:.2f} s"
+                f"the platform is unstable: it moved at {speed:.2f} m/s at "
+                f"t = {t:.2f} s"
             )
         if np.max(tau) > self.tau_limit:
             i = int(np.argmax(tau))
@@ -888,6 +903,8 @@ class _TrackingEnding:
                 > 0.5
             )
         n_slack = int(np.sum(tau < self.tau_t))
+        self.pose_error_sum += e_pos
+        self.samples += 1
         self.current.add(
             tau, n_slack, e_pos, e_ang, e_px, float(np.linalg.norm(e)), corrected
         )
@@ -902,8 +919,8 @@ class _TrackingEnding:
                     return self._fail(
                         f"stability lost: Π > 0 (eq. 10) lost for more than "
                         f"{self.s.stability_lost_timeout_s:g} s (since t = "
-                        f"{self.unstable_since:.2f} s, {int(np.sum(tau >= self.tau_t))} "
-                        f"cables taut)"
+                        f"{self.unstable_since:.2f} s, "
+                        f"{int(np.sum(tau >= self.tau_t))} cables taut)"
                     )
             else:
                 self.unstable_since = None
@@ -922,6 +939,12 @@ class _TrackingEnding:
     def _fail(self, message):
         self.failure = message
         return EventStatus.Failed(self.diagram, message)
+
+    def finish(self, t: float) -> None:
+        """Counts a lap completed after the last check (the run's end)."""
+        if self.current is not None and self.counter.update(self.h.track.phase(t)):
+            self.laps.append(self.current.summary(t, complete=True))
+            self.current = None
 
     def partial_lap(self, t):
         if self.current is None or self.current.n == 0:
@@ -972,7 +995,7 @@ def simulate_tracking(scenario: TrackingScenario, out=None, models=None, label=N
     ending = _TrackingEnding(scenario, h, diagram, on_lap)
     simulator.set_monitor(ending)
     status, failure, extra = "ok", None, {}
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     try:
         simulator.Initialize()
         advance(simulator, scenario.duration_s, label or "tracking", chunks=1000)
@@ -989,10 +1012,14 @@ def simulate_tracking(scenario: TrackingScenario, out=None, models=None, label=N
         if ending.failure is None:
             extra["error"] = traceback.format_exc()
     wall = time.perf_counter() - start
+    # CPU time too: on a shared machine the wall time measures the load.
+    cpu = time.process_time() - cpu_start
     t_end = root.get_time()
     with signals_ignored():
         if h.logger is not None:
             h.logger.flush()
+        if status == "ok":
+            ending.finish(t_end)
         laps = list(ending.laps)
         partial = ending.partial_lap(t_end)
         if partial is not None:
@@ -1019,6 +1046,9 @@ def simulate_tracking(scenario: TrackingScenario, out=None, models=None, label=N
         "extrapolated_wall_time_700_laps_min": (
             700 * wall * h.track.lap_period / t_end / 60 if t_end > 0 else None
         ),
+        "pose_error_mean_m": ending.pose_error_sum / max(ending.samples, 1),
+        "cpu_time_s": cpu,
+        "cpu_time_per_lap_s": cpu * h.track.lap_period / t_end if t_end > 0 else None,
         "chunks_written": h.logger.num_chunks if h.logger is not None else 0,
         **slack_accumulation(ending.laps),
         **extra,
