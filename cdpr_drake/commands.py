@@ -41,6 +41,7 @@ def add_all(sub) -> None:
     p.add_argument("--seed", type=int, default=None, help="the scenario's seed")
     p.add_argument("--tca", dest="tca", action="store_true", default=None)
     p.add_argument("--no-tca", dest="tca", action="store_false")
+    _add_tension_management(p)
     p.add_argument(
         "--set",
         action="append",
@@ -99,7 +100,42 @@ def add_all(sub) -> None:
         metavar="KEY=VALUE",
         help="override a scenario field in every run, YAML syntax (repeatable)",
     )
+    _add_tension_management(p)
+    p.add_argument(
+        "--compare-tension-management",
+        action="store_true",
+        help="also run E4 and E6 under tca, tda and none; a side-by-side table",
+    )
     p.set_defaults(func=reproduce)
+
+    p = sub.add_parser(
+        "tracking", help="follow a mobile robot's tag round a track for laps"
+    )
+    p.add_argument("--laps", type=int, default=None, help="laps (scenario: 700)")
+    p.add_argument("--duration", type=float, default=None, help="seconds, at most")
+    p.add_argument("--tca", dest="tca", action="store_true", default=None)
+    p.add_argument("--no-tca", dest="tca", action="store_false")
+    p.add_argument("--out", default=None, help="run directory (runs/tracking)")
+    p.add_argument("--scenario-file", default=None, help="a tracking YAML file")
+    p.add_argument("--seed", type=int, default=None, help="the scenario's seed")
+    p.add_argument("--no-plot", action="store_true", help="skip the per-lap figure")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario field, YAML syntax (repeatable)",
+    )
+    p.set_defaults(func=tracking)
+
+    p = sub.add_parser("sweep", help="a parameter grid or Monte-Carlo study on Dask")
+    p.add_argument("spec", help="sweep spec YAML (cdpr_drake/sweeps/*.yaml)")
+    p.add_argument("--out", default=None, help="folder (runs/sweeps/NAME)")
+    p.add_argument("--workers", type=int, default=None, help="local workers (cores)")
+    p.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="use this Dask cluster"
+    )
+    p.set_defaults(func=sweep)
 
     p = sub.add_parser("bench", help="benchmark the plant and print its speed")
     p.add_argument("--json", default=None, help="also write the figures here")
@@ -151,6 +187,17 @@ def plant_demo(args) -> int:
     return 0 if meta["status"] == "ok" else 1
 
 
+def sweep(args) -> int:
+    from cdpr_drake.sweep import load_spec, sweep
+
+    spec = load_spec(args.spec)
+    out = Path(args.out or f"runs/sweeps/{spec.name}")
+    table = sweep(spec, out, workers=args.workers, scheduler=args.scheduler)
+    n_ok = sum(r["status"] == "ok" for r in table)
+    print(f"sweep {spec.name}: {n_ok} of {len(table)} ok -> {out / 'summary.csv'}")
+    return 0
+
+
 def bench(args) -> int:
     from cdpr_drake.bench import run_benchmarks
 
@@ -182,9 +229,29 @@ def scenario_from_args(args):
         overrides.append(f"seed={args.seed}")
     if args.tca is not None:
         overrides.append(f"tca.enabled={'true' if args.tca else 'false'}")
+    overrides += tension_management_overrides(args.tension_management)
     if args.no_record:
         overrides.append("record=false")
     return load_scenario(source, overrides)
+
+
+def _add_tension_management(p) -> None:
+    p.add_argument(
+        "--tension-management",
+        choices=["tca", "tda", "none"],
+        default=None,
+        help="eq. 11's TCA, the TDA-based length correction, or VS alone",
+    )
+
+
+def tension_management_overrides(mode) -> list[str]:
+    """The scenario overrides of --tension-management; asking for "tca" also
+    switches tca.enabled on (tca with tca.enabled false is "none")."""
+    if mode is None:
+        return []
+    return [f"tension_management={mode}"] + (
+        ["tca.enabled=true"] if mode == "tca" else []
+    )
 
 
 def run_experiment(args) -> int:
@@ -325,6 +392,50 @@ def reproduce(args) -> int:
         overrides=args.set,
         experiments=experiments,
         jobs=args.jobs,
+        tension_management=args.tension_management,
+        compare_tension_management=args.compare_tension_management,
     )
     print(f"reproduce: {len(summary)} runs -> {out / 'report.md'}")
     return 0 if len(summary) == len(experiments) else 1
+
+
+def tracking(args) -> int:
+    from cdpr_drake.runlog import EXIT_STATUS, interrupt_signal
+    from cdpr_drake.tracking import load_tracking_scenario, run_tracking
+
+    _positive(args.duration, "--duration")
+    if args.laps is not None and args.laps < 1:
+        raise ConfigError(f"--laps: expected a whole number ≥ 1, got {args.laps}")
+    overrides = list(args.set)
+    if args.duration is not None:
+        overrides.append(f"duration_s={args.duration}")
+        if args.laps is None:
+            overrides.append("laps=null")  # the duration alone ends the run
+    if args.laps is not None:
+        overrides.append(f"laps={args.laps}")
+    if args.tca is not None:
+        overrides.append(f"tca.enabled={'true' if args.tca else 'false'}")
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    scenario = load_tracking_scenario(args.scenario_file or "tracking", overrides)
+    out = Path(args.out or "runs/tracking")
+    try:
+        metrics = run_tracking(scenario, out)
+    except KeyboardInterrupt as e:  # before the simulation loop
+        print(f"cdpr-drake: interrupted ({interrupt_signal(e)})", file=sys.stderr)
+        return EXIT_STATUS[interrupt_signal(e)]
+    if not args.no_plot:
+        from analysis.tracking_report import plot_laps
+
+        plot_laps([out], out / "laps.png")
+    wall = metrics["wall_time_per_lap_s"]
+    print(
+        f"tracking: {metrics['status']}"
+        + (f" ({metrics['failure_reason']})" if metrics["failure_reason"] else "")
+        + f", {metrics['laps_completed']} laps in {metrics['sim_time_s']:.1f} s"
+        + (f", {wall:.2f} s wall a lap" if wall else "")
+        + f" -> {out}"
+    )
+    if metrics["status"] == "interrupted":
+        return EXIT_STATUS[metrics.get("signal", "SIGINT")]
+    return 0 if metrics["status"] == "ok" else 1
