@@ -308,8 +308,12 @@ def metrics_from_signals(meta: dict, s: dict, stability=None) -> dict:
         end.get("converged_hold_s", 0.5),
     )
     ends = _end_times(t)
+    tau_true = np.asarray(s.get("tension_true", tau_m), dtype=float)
+    peak = np.unravel_index(np.nanargmax(tau_true), tau_true.shape)
     return {
         "slack_recovery_time_s": recovery,
+        "peak_tension_N": float(tau_true[peak]),
+        "peak_tension_cable": int(peak[1] + 1),
         "final_pose_error_m": err_m,
         "final_pose_error_deg": err_deg,
         "image_path_max_deviation": deviation,

@@ -31,6 +31,7 @@ from cdpr_drake.runlog import Progress, read_run, write_json
 
 EXPERIMENTS = figures.EXPERIMENTS
 SLACK_CABLES = (1, 2)  # lengthened at the initial pose (Sec. IV-B)
+WITH_TCA = ("E2", "E4", "E6")  # the others are VS alone
 TRANSFER_CABLES = (5, 6)  # where the slack goes in E3/E5 (Fig. 6c, 6d)
 
 
@@ -76,21 +77,24 @@ def scenario_overrides(camera="geometric", duration=None, overrides=()) -> list:
     return extra + list(overrides)
 
 
-def run_all(out, experiments=EXPERIMENTS, overrides=(), jobs=None) -> dict:
-    """Runs the experiments, `jobs` at a time (default: one per core).
-    Returns {name: meta}. With one job the runs share this process and each
-    shows its own progress bar; with more, one bar follows the finished runs."""
+def run_all(out, experiments=EXPERIMENTS, overrides=(), jobs=None, extra=None) -> dict:
+    """Runs the experiments, `jobs` at a time (default: one per core), with
+    `overrides` plus `extra[name]` for each. Returns {name: meta}. With one
+    job the runs share this process and each shows its own progress bar;
+    with more, one bar follows the finished runs."""
     from cdpr_drake.scenario import load_scenario
 
+    extra = extra or {}
+    overrides_of = {n: list(overrides) + list(extra.get(n, ())) for n in experiments}
     # A bad override fails here, once, not in a worker.
-    durations = {n: load_scenario(n, list(overrides)).duration_s for n in experiments}
+    durations = {n: load_scenario(n, overrides_of[n]).duration_s for n in experiments}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(experiments)))
     metas = {}
     if jobs == 1:
         for name in experiments:
-            metas[name] = run_experiment(name, out, overrides)
+            metas[name] = run_experiment(name, out, overrides_of[name])
         return metas
     # The bar counts the simulated seconds of the finished runs.
     bar = Progress(sum(durations.values()), f"{len(experiments)} runs, {jobs} cores")
@@ -102,7 +106,7 @@ def run_all(out, experiments=EXPERIMENTS, overrides=(), jobs=None) -> dict:
         jobs, mp_context=context, initializer=_quiet_worker
     ) as pool:
         futures = {
-            pool.submit(run_experiment, name, out, tuple(overrides)): name
+            pool.submit(run_experiment, name, out, tuple(overrides_of[name])): name
             for name in experiments
         }
         for future in concurrent.futures.as_completed(futures):
@@ -634,7 +638,10 @@ def analyse(out, metas: dict | None = None, settings: str = "") -> dict:
     evidence = Evidence(runs, summary, stability)
     rows = evaluate(evidence)
     write_json(out / "findings.json", rows)
-    (out / "report.md").write_text(report_text(evidence, rows, metas, settings))
+    from analysis.tension_management import comparison_section
+
+    text = report_text(evidence, rows, metas, settings) + comparison_section(out)
+    (out / "report.md").write_text(text)
     return summary
 
 
@@ -645,18 +652,36 @@ def reproduce(
     overrides=(),
     experiments=EXPERIMENTS,
     jobs=None,
+    tension_management=None,
+    compare_tension_management=False,
 ) -> dict:
     """Runs E1–E6 and writes the report (module docstring). Returns the
-    summary {name: metrics}."""
+    summary {name: metrics}.
+
+    tension_management ("tca", "tda", "none") replaces the TCA of the
+    experiments that have one (E2, E4, E6); E1, E3, E5 stay VS alone. With
+    compare_tension_management, E4 and E6 also run under every mode and the
+    report gains the side-by-side table (analysis.tension_management)."""
+    from analysis.tension_management import mode_overrides, run_comparison
+
     out = Path(out)
     start = time.perf_counter()
-    metas = run_all(
-        out, experiments, scenario_overrides(camera, duration, overrides), jobs
-    )
+    common = scenario_overrides(camera, duration, overrides)
+    extra = {}
+    if tension_management is not None:
+        extra = {n: mode_overrides(tension_management) for n in WITH_TCA}
+    metas = run_all(out, experiments, common, jobs, extra)
+    if compare_tension_management:
+        run_comparison(out, common, jobs)
     settings = (
         f"{camera} camera"
         + (f", {duration:g} s runs" if duration is not None else "")
         + (f", overrides {list(overrides)}" if overrides else "")
+        + (
+            f", tension management {tension_management} in {', '.join(WITH_TCA)}"
+            if tension_management is not None
+            else ""
+        )
         + f", {time.perf_counter() - start:.0f} s of wall time for the runs"
     )
     return analyse(out, metas, settings)

@@ -52,6 +52,7 @@ from cdpr_drake.kinematics import (
     GRAVITY_W,
     jacobian,
     pretensioned_lengths,
+    unstretched_lengths,
 )
 from cdpr_drake.plant import CablePlant
 from cdpr_drake.robot import Robot
@@ -66,6 +67,11 @@ from cdpr_drake.scenario import Models, Scenario, make_models
 from cdpr_drake.sensors import TensionSensors
 from cdpr_drake.stability import stability_matrix, stability_min_eig
 from cdpr_drake.tca import TensionCorrection
+from cdpr_drake.tda import (
+    TdaLengthCorrection,
+    TensionDistribution,
+    tension_distribution,
+)
 from cdpr_drake.winches import Winches
 
 
@@ -141,7 +147,8 @@ class Handles:
     feature_extraction: FeatureExtraction
     law: VisualServoLaw
     estimator: PoseEstimator
-    tca: TensionCorrection
+    # None with tension_management "tda", which has the two below instead.
+    tca: TensionCorrection | None
     monitor: StabilityMonitor
     loggers: dict
     models: Models
@@ -151,14 +158,29 @@ class Handles:
     faults: dict = dataclasses.field(default_factory=dict)
     # The rendered camera's annotated video, when make_diagram got an out_dir.
     camera_video: object = None
+    # With tension_management "tda": the TDA and its length correction.
+    tda: TensionDistribution | None = None
+    tda_correction: TdaLengthCorrection | None = None
 
 
 def initial_lengths(scenario: Scenario, robot: Robot) -> np.ndarray:
     """Every cable pretensioned at the initial pose (static solution), then
-    the slack cables lengthened by slack_m (paper Sec. IV-B)."""
+    the slack cables lengthened by slack_m (paper Sec. IV-B).
+
+    Pretension "maxmin" maximises the smallest tension; "tda" takes the
+    TDA's tensions closest to tda.tau_ref_N, at least pretension_min_N, so
+    a fully-constrained robot is not pretensioned up to τ_max."""
     X_WP0 = scenario.initial_pose.to_rigid_transform("initial_pose")
     try:
-        l, _ = pretensioned_lengths(robot, X_WP0, tau_min=scenario.pretension_min_N)
+        if scenario.pretension == "tda":
+            tau = tension_distribution(
+                robot, X_WP0, scenario.pretension_min_N, tau_ref=scenario.tda.tau_ref_N
+            )
+            if tau is None:
+                raise ValueError("no TDA tensions")
+            l = unstretched_lengths(robot, X_WP0, tau)
+        else:
+            l, _ = pretensioned_lengths(robot, X_WP0, tau_min=scenario.pretension_min_N)
     except ValueError:  # the true robot (model errors) cannot hold it
         from cdpr_drake.errors import ConfigError
 
@@ -235,7 +257,10 @@ def make_diagram(
     sensors = builder.AddNamedSystem(
         "TensionSensors",
         TensionSensors.from_robot(
-            robot, period=scenario.tca_period, seed=scenario.seed, ideal=scenario.ideal
+            robot,
+            period=scenario.tension_period,
+            seed=scenario.seed,
+            ideal=scenario.ideal,
         ),
     )
     kinds = {f.kind for f in scenario.faults}
@@ -301,18 +326,50 @@ def make_diagram(
     estimator = builder.AddNamedSystem(
         "PoseEstimator", PoseEstimator(T, X_WP0, offset=latency)
     )
-    tca = builder.AddNamedSystem(
-        "TensionCorrection",
-        TensionCorrection(
-            scenario.tca_period,
-            m,
-            scenario.tca.tau_threshold_N,
-            scenario.tca.k_c,
-            enabled=scenario.tca.enabled,
-            offset=latency / 2,
-        ),
+    tca = tda = tda_correction = None
+    if scenario.tension_management == "tda":
+        # The TDA at the estimate of this period's start (the estimator
+        # updates at t_k + latency), then the correction, latency/2 after
+        # the sensors as the TCA.
+        tda = builder.AddNamedSystem(
+            "TensionDistribution",
+            TensionDistribution(
+                nominal,
+                scenario.tda_period,
+                scenario.tda.tau_lb_N,
+                nominal.max_tension,
+                scenario.tda.tau_ref_N,
+                offset=latency / 4,
+            ),
+        )
+        tda_correction = builder.AddNamedSystem(
+            "TdaLengthCorrection",
+            TdaLengthCorrection(
+                scenario.tda_period,
+                nominal,
+                scenario.tda.k,
+                scenario.tda.deadband_N,
+                offset=latency / 2,
+            ),
+        )
+        correction = tda_correction.cable_velocity_correction_output
+    else:
+        # "none", or "tca" with tca.enabled false: the TCA that never acts.
+        tca = builder.AddNamedSystem(
+            "TensionCorrection",
+            TensionCorrection(
+                scenario.tca_period,
+                m,
+                scenario.tca.tau_threshold_N,
+                scenario.tca.k_c,
+                enabled=scenario.tca_active,
+                offset=latency / 2,
+            ),
+        )
+        correction = tca.cable_velocity_correction_output
+    adder = builder.AddNamedSystem(
+        "VS+TDA" if tda is not None else "VS+TCA", Adder(2, m)
     )
-    adder = builder.AddNamedSystem("VS+TCA", Adder(2, m))
     monitor = builder.AddNamedSystem(
         "StabilityMonitor", StabilityMonitor(models, scenario)
     )
@@ -334,9 +391,16 @@ def make_diagram(
             tension_measured, fault_systems["sensor"].tension_measured_input
         )
         tension_measured = fault_systems["sensor"].tension_measured_output
-    builder.Connect(tension_measured, tca.tension_measured_input)
+    if tda is not None:
+        builder.Connect(estimator.X_WP_hat_output, tda.X_WP_hat_input)
+        builder.Connect(tension_measured, tda_correction.tension_measured_input)
+        builder.Connect(
+            tda.tension_desired_output, tda_correction.tension_desired_input
+        )
+    else:
+        builder.Connect(tension_measured, tca.tension_measured_input)
     builder.Connect(jac.cable_velocity_output, adder.get_input_port(0))
-    builder.Connect(tca.cable_velocity_correction_output, adder.get_input_port(1))
+    builder.Connect(correction, adder.get_input_port(1))
     command = adder.get_output_port()
     if kinds & set(WINCH_KINDS):
         fault_systems["winch"] = builder.AddNamedSystem(
@@ -364,7 +428,8 @@ def make_diagram(
         "cable_length": winches.cable_length_output,
         "cable_velocity": winches.cable_velocity_output,
         "cable_velocity_vs": jac.cable_velocity_output,
-        "cable_velocity_tca": tca.cable_velocity_correction_output,
+        # The tension management's δl̇, the TDA's correction in "tda" mode.
+        "cable_velocity_tca": correction,
         "tension_true": plant.tension_output,
         "tension_measured": tension_measured,
         "state": plant.state_output,
@@ -377,6 +442,8 @@ def make_diagram(
         "target_visible": features.visible_output,
         "stability": monitor.stability_output,
     }
+    if tda is not None:
+        log["tension_desired"] = tda.tension_desired_output
     loggers = {k: LogVectorOutput(port, builder, period) for k, port in log.items()}
     for logger, name in zip(loggers.values(), loggers, strict=True):
         logger.set_name(f"log_{name}")
@@ -414,6 +481,8 @@ def make_diagram(
         initial_lengths=lengths0,
         faults=fault_systems,
         camera_video=camera_video,
+        tda=tda,
+        tda_correction=tda_correction,
     )
     return diagram, handles
 

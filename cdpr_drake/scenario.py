@@ -48,6 +48,27 @@ class TcaConfig:
     k_c: float = 0.04  # m / (N s)
 
 
+TENSION_MANAGEMENT = ("tca", "tda", "none")
+
+
+@dataclasses.dataclass
+class TdaConfig:
+    """Kraus-style tension management (cdpr_drake.tda), used when
+    tension_management is "tda": the TDA's tensions τ_d at the estimated
+    pose, τ_d ∈ [tau_lb_N, robot.max_tension], closest to tau_ref_N, and the
+    length correction δl̇ = −k (τ_d − τ_m)."""
+
+    rate_hz: float = 25.0
+    tau_lb_N: float = 1.0
+    # None: the middle of the bounds (tda.distribute_tensions).
+    tau_ref_N: float | None = None
+    # Below l / (EA T) for a monotone loop (tda.TdaLengthCorrection): 0.3 of
+    # it on ACROBOT's taut cables at 25 Hz.
+    k: float = 1.5e-3  # m / (N s)
+    # The sensors' accuracy: errors within it are left alone.
+    deadband_N: float = 0.24
+
+
 @dataclasses.dataclass
 class ModelErrorConfig:
     """How the true robot differs from the controller's nominal model. Each
@@ -108,7 +129,11 @@ class Scenario:
     # From the camera's exposure to the command (closed_loop.py, "Timing").
     latency_s: float = 0.002
     adaptive: AdaptiveGain | None = None
+    # "tca": eq. 11 (off if tca.enabled is false, which is then "none");
+    # "tda": the TDA-based length correction of `tda`; "none": VS alone.
+    tension_management: str = "tca"
     tca: TcaConfig = dataclasses.field(default_factory=TcaConfig)
+    tda: TdaConfig = dataclasses.field(default_factory=TdaConfig)
     camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
     # The paper's initial platform pose (Sec. IV-B), known to the estimator.
     initial_pose: PoseConfig = dataclasses.field(
@@ -128,6 +153,10 @@ class Scenario:
     slack_m: float = 0.0
     # Every cable is first pretensioned (static solution, tensions ≥ this).
     pretension_min_N: float = 1.0
+    # How: "maxmin" maximises the smallest tension (kinematics.static_tensions;
+    # on a fully-constrained robot that drives a cable to τ_max), "tda" takes
+    # the TDA's tensions closest to tda.tau_ref_N (tda.tension_distribution).
+    pretension: str = "maxmin"
     # The platform settles on its cables for this long before t = 0.
     settle_s: float = 3.0
     ideal: bool = False
@@ -158,6 +187,21 @@ class Scenario:
         return 1.0 / self.tca.rate_hz
 
     @property
+    def tda_period(self) -> float:
+        return 1.0 / self.tda.rate_hz
+
+    @property
+    def tension_period(self) -> float:
+        """The tension loop's period: the sensors sample at the rate of the
+        tension management in use."""
+        return self.tda_period if self.tension_management == "tda" else self.tca_period
+
+    @property
+    def tca_active(self) -> bool:
+        """TCA acts: tension_management "tca" with tca.enabled."""
+        return self.tension_management == "tca" and self.tca.enabled
+
+    @property
     def log_period(self) -> float:
         return 1.0 / (self.log_rate_hz or self.control_rate_hz)
 
@@ -176,16 +220,21 @@ class Scenario:
             raise ConfigError(f"tca.k_c: expected a number ≥ 0, got {self.tca.k_c}")
         if not math.isfinite(self.tca.tau_threshold_N):
             raise ConfigError("tca.tau_threshold_N: expected a finite number")
+        self._validate_tension_management()
         if self.log_rate_hz is not None:
             _positive(self.log_rate_hz, "log_rate_hz")
         if not (isinstance(self.slack_m, int | float) and self.slack_m >= 0):
             raise ConfigError(f"slack_m: expected a length ≥ 0 m, got {self.slack_m}")
         _non_negative(self.settle_s, "settle_s")
         _non_negative(self.latency_s, "latency_s")
-        if self.latency_s >= min(self.control_period, self.tca_period):
+        # The tension loop updates latency/2 after its sensors (closed_loop.py,
+        # "Timing"), so 512 Hz (1.95 ms) works with the default 2 ms latency.
+        if self.latency_s >= self.control_period or (
+            self.latency_s / 2 >= self.tension_period
+        ):
             raise ConfigError(
-                f"latency_s: expected less than the control and TCA periods, got "
-                f"{self.latency_s}"
+                f"latency_s: expected less than the control period and twice the "
+                f"tension loop's period, got {self.latency_s}"
             )
         _non_negative(self.pretension_min_N, "pretension_min_N")
         self.camera.validate()
@@ -220,6 +269,64 @@ class Scenario:
             self.simulator.target_realtime_rate, "simulator.target_realtime_rate"
         )
         self._validate_against_robot()
+
+    def _validate_tension_management(self) -> None:
+        if self.tension_management not in TENSION_MANAGEMENT:
+            raise ConfigError(
+                f"tension_management: expected one of {list(TENSION_MANAGEMENT)}, "
+                f"got {self.tension_management!r}"
+            )
+        if self.pretension not in ("maxmin", "tda"):
+            raise ConfigError(
+                f"pretension: expected 'maxmin' or 'tda', got {self.pretension!r}"
+            )
+        t = self.tda
+        _positive(t.rate_hz, "tda.rate_hz")
+        if not 25.0 <= t.rate_hz <= 512.0:
+            raise ConfigError(
+                f"tda.rate_hz: expected 25 to 512 Hz (as the TCA), got {t.rate_hz}"
+            )
+        _non_negative(t.tau_lb_N, "tda.tau_lb_N")
+        if t.tau_ref_N is not None:
+            _finite(t.tau_ref_N, "tda.tau_ref_N")
+        _non_negative(t.k, "tda.k")
+        _non_negative(t.deadband_N, "tda.deadband_N")
+
+    def _validate_tda_against_robot(self, robot: Robot, X_WP0) -> None:
+        """The TDA's bounds, its feasibility at the initial pose and the gain
+        rule k EA/l T < 1 of tda.TdaLengthCorrection, when they are used."""
+        from cdpr_drake.kinematics import cable_lengths
+        from cdpr_drake.tda import tension_distribution
+
+        t, tau_max = self.tda, robot.max_tension
+        uses_tda = self.tension_management == "tda"
+        if uses_tda and t.tau_lb_N >= tau_max:
+            raise ConfigError(
+                f"tda.tau_lb_N: expected below the cables' maximum tension "
+                f"({tau_max:g} N), got {t.tau_lb_N}"
+            )
+        lower = [t.tau_lb_N] if uses_tda else []
+        lower += [self.pretension_min_N] if self.pretension == "tda" else []
+        if t.tau_ref_N is not None and lower:
+            if not max(lower) <= t.tau_ref_N <= tau_max:
+                raise ConfigError(
+                    f"tda.tau_ref_N: expected between {max(lower):g} and "
+                    f"{tau_max:g} N, got {t.tau_ref_N}"
+                )
+        if uses_tda:
+            if tension_distribution(robot, X_WP0, t.tau_lb_N, tau_max) is None:
+                raise ConfigError(
+                    f"tda.tau_lb_N: the TDA finds no tensions in [{t.tau_lb_N:g}, "
+                    f"{tau_max:g}] N that hold the platform at initial_pose"
+                )
+            stiffness = float(np.max(robot.EA / cable_lengths(robot, X_WP0)))
+            k_max = 1.0 / (stiffness * self.tda_period)
+            if t.k >= k_max:
+                raise ConfigError(
+                    f"tda.k: expected below l / (EA T) = {k_max:.3g} m/(N s) on "
+                    f"the stiffest cable at initial_pose (a monotone tension "
+                    f"loop, tda.TdaLengthCorrection), got {t.k}"
+                )
 
     def _validate_against_robot(self) -> None:
         """The checks that need the robot: faults, slack cables, τ_t < τ_max,
@@ -256,6 +363,7 @@ class Scenario:
                 f"pretension_min_N: the cables cannot hold the platform at "
                 f"initial_pose with every tension ≥ {self.pretension_min_N} N"
             )
+        self._validate_tda_against_robot(robot, X_WP0)
         c = self.camera
         X_CdT = c.X_CdT_transform()
         k = c.intrinsics

@@ -31,6 +31,8 @@ from cdpr_drake.scenario import load_scenario, make_models
 T = 0.04
 FIELDS = {
     "slack_recovery_time_s",
+    "peak_tension_N",
+    "peak_tension_cable",
     "final_pose_error_m",
     "final_pose_error_deg",
     "image_path_max_deviation",

@@ -17,6 +17,8 @@ from cdpr_drake.runlog import read_run
 
 FIELDS = {
     "slack_recovery_time_s",
+    "peak_tension_N",
+    "peak_tension_cable",
     "final_pose_error_m",
     "final_pose_error_deg",
     "image_path_max_deviation",
