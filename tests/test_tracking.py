@@ -254,3 +254,17 @@ def test_bad_tracking_input():
         load_tracking_scenario("tracking", ["fixed_tag.tag_id=0"])
     with pytest.raises(ConfigError, match="camera.mode"):
         load_tracking_scenario("tracking", ["camera.mode=rendered"])
+
+
+def test_cli_tracking_writes_metrics_and_the_per_lap_figure(tmp_path, capsys):
+    from cdpr_drake.cli import main
+
+    argv = ["tracking", "--laps", "1", "--no-tca", "--out", str(tmp_path)]
+    for item in SHORT:
+        argv += ["--set", item]
+    assert main(argv) == 0
+    assert "tracking: ok, 1 laps" in capsys.readouterr().out
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["laps_completed"] == 1 and metrics["tca_enabled"] is False
+    assert (tmp_path / "laps.png").stat().st_size > 10_000
+    assert main(["tracking", "--laps", "0"]) == 2
