@@ -35,7 +35,7 @@ def _label(run_dir) -> str:
 
 PANELS = (
     ("min_tension_N", "min tension (N)"),
-    ("max_slack_cables", "slack cables (max)"),
+    ("max_slack_cables", "cables below τ_t (max)"),
     ("pose_error_max_m", "pose-estimation error (max, m)"),
     ("tracking_error_mean_px", "tracking error (mean, px)"),
 )
