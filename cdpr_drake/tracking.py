@@ -993,6 +993,7 @@ def simulate_tracking(scenario: TrackingScenario, out=None, models=None, label=N
             write_json(out / "laps.json", {"laps": laps})
 
     ending = _TrackingEnding(scenario, h, diagram, on_lap)
+    on_lap([])  # laps.json exists from the start
     simulator.set_monitor(ending)
     status, failure, extra = "ok", None, {}
     start, cpu_start = time.perf_counter(), time.process_time()
