@@ -1,12 +1,37 @@
-"""Benchmarks: the plant's real-time factor and the cost of one derivative
-evaluation beside an empty Python LeafSystem in the same Drake."""
+"""Benchmarks of issue 6: every speed figure and target, on this machine.
 
+`run_benchmarks()` (the `cdpr-drake bench` command, `make bench`) measures
+
+- E4, geometric camera, no recording, 8 s: the simulation loop's real-time
+  factor, and the whole `cdpr-drake run E4 --camera geometric --no-record
+  --duration 8` process (start-up included), timed as a subprocess;
+- E4 with the rendered camera over a shorter run (its RTF; the wall time of
+  8 s is extrapolated from it, and said so);
+- `cdpr-drake reproduce` as a whole process, geometric (rendered with full);
+- the floor: one plant derivative evaluation against one of an empty Python
+  LeafSystem, both alone in a Simulator, same integrator, same step;
+- the peer: the same plant in MuJoCo (spatial tendons with a spring dead band
+  `springlength="0 L"`, rest lengths, stiffness EA/L and taut-only damping
+  set before every step from the same length profile), same fixed step;
+- the cost of the Meshcat recording (visualizer.measure_recording_cost).
+
+The machine is shared: the load average is recorded with the figures, and
+each figure is the best of `repeat` runs.
+"""
+
+import contextlib
+import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.plant import CablePlant
 from cdpr_drake.plant_demo import (
     DURATION_S,
@@ -18,11 +43,28 @@ from cdpr_drake.plant_demo import (
 from cdpr_drake.robot import load_robot
 from cdpr_drake.runlog import versions
 
+# Issue 6's targets: (figure, comparison, bound).
+TARGETS = {
+    "e4_geometric_loop_rtf": (">=", 20.0),
+    "e4_geometric_process_s": ("<=", 3.0),
+    "e4_rendered_rtf": (">=", 2.0),
+    "reproduce_geometric_process_s": ("<=", 20.0),
+    "reproduce_rendered_process_s": ("<=", 60.0),
+    "floor_ratio": ("<=", 3.0),
+    "mujoco_ratio": ("<=", 5.0),
+}
+E4_DURATION_S = 8.0
+RENDERED_DURATION_S = 2.0
+# The fixed step of the floor and peer comparisons: the plant's cable mode is
+# about 100 rad/s, so 2 ms is accurate (DESIGN.md section 7).
+PEER_STEP_S = 0.002
 
-class _EmptyContinuous(LeafSystem):
-    """The floor: a Python LeafSystem whose derivative does nothing."""
 
-    def __init__(self, n):
+class _EmptyContinuous(DiscreteLeafSystem):
+    """The floor: a Python LeafSystem with 13 continuous states (as many as
+    the plant) whose derivative does nothing."""
+
+    def __init__(self, n=13):
         super().__init__()
         self.DeclareContinuousState(n)
 
@@ -30,7 +72,102 @@ class _EmptyContinuous(LeafSystem):
         pass
 
 
-def _time_per_call(system, context, n=5000) -> float:
+def machine() -> dict:
+    v = versions()
+    try:
+        import mujoco
+
+        v["mujoco"] = mujoco.__version__
+    except ImportError:
+        v["mujoco"] = None
+    return {
+        "system": platform.platform(),
+        "processor": _cpu_name(),
+        "cpus": os.cpu_count(),
+        "load_average_1_5_15": list(os.getloadavg()),
+        "versions": v,
+    }
+
+
+def _cpu_name() -> str:
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+# --- the closed loop ---------------------------------------------------------
+
+
+def e4_loop(camera: str = "geometric", duration: float = E4_DURATION_S, repeat=3):
+    """The E4 simulation loop (closed_loop.simulate's wall_time_s, which
+    excludes building the diagram and settling), best of `repeat`."""
+    from cdpr_drake.closed_loop import simulate
+    from cdpr_drake.scenario import load_scenario
+
+    best = None
+    for _ in range(repeat):
+        scenario = load_scenario(
+            "E4", [f"camera.mode={camera}", "record=false", f"duration_s={duration}"]
+        )
+        _, outcome, _ = simulate(scenario)
+        if outcome["status"] != "ok":
+            raise RuntimeError(f"E4 {camera}: {outcome['failure']}")
+        if best is None or outcome["wall_time_s"] < best["wall_time_s"]:
+            best = outcome
+    s = scenario.simulator
+    return {
+        "sim_time_s": best["sim_time_s"],
+        "loop_wall_s": best["wall_time_s"],
+        "rtf": best["sim_time_s"] / best["wall_time_s"],
+        "derivative_evaluations": best["num_derivative_evaluations"],
+        "integrator": f"{s.integration_scheme}, accuracy {s.accuracy:g}, "
+        f"max step {1e3 * s.max_step_size:g} ms",
+    }
+
+
+def _cli() -> list[str]:
+    script = Path(sys.executable).with_name("cdpr-drake")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "cdpr_drake"]
+
+
+def process_time(args: list[str], repeat: int = 1) -> float:
+    """Best wall time (s) of `cdpr-drake ARGS` as a fresh process."""
+    best = np.inf
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = _cli() + [a.replace("{tmp}", tmp) for a in args]
+            start = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, cwd=tmp)
+            best = min(best, time.perf_counter() - start)
+    return best
+
+
+# --- the floor -----------------------------------------------------------------
+
+
+def _in_simulator_us(system, context_setup, duration=2.0, step=PEER_STEP_S):
+    """µs per derivative evaluation of `system` alone in a Simulator with a
+    fixed-step RK3, including the Simulator's own work per evaluation."""
+    simulator = Simulator(system)
+    ApplySimulatorConfig(
+        SimulatorConfig(
+            integration_scheme="runge_kutta3",
+            max_step_size=step,
+            use_error_control=False,
+        ),
+        simulator,
+    )
+    context_setup(simulator.get_mutable_context())
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    return 1e6 * wall / simulator.get_integrator().get_num_derivative_evaluations()
+
+
+def _direct_us(system, context, n=5000) -> float:
     derivatives = system.AllocateTimeDerivatives()
     best = np.inf
     for _ in range(3):
@@ -38,94 +175,330 @@ def _time_per_call(system, context, n=5000) -> float:
         for _ in range(n):
             system.CalcTimeDerivatives(context, derivatives)
         best = min(best, (time.perf_counter() - start) / n)
-    return best
+    return 1e6 * best
 
 
-def derivative_costs() -> dict:
+def floor(repeat: int = 3) -> dict:
+    """The plant's derivative against an empty LeafSystem's, inside a
+    Simulator (the target's figure) and by direct calls (for reference)."""
     robot = load_robot()
     plant = CablePlant(robot)
+    lengths = scripted_length_profile(robot).l[0]
+
+    def setup_plant(context):
+        plant.set_state(context, initial_pose())
+        plant.cable_length_input.FixValue(context, lengths)
+
+    empty = _EmptyContinuous()
+    plant_us = min(_in_simulator_us(plant, setup_plant) for _ in range(repeat))
+    empty_us = min(_in_simulator_us(empty, lambda c: None) for _ in range(repeat))
     context = plant.CreateDefaultContext()
-    plant.set_state(context, initial_pose(), np.full(6, 0.1))
-    plant.cable_length_input.FixValue(context, scripted_length_profile(robot).l[0])
-    empty = _EmptyContinuous(13)
-    plant_us = 1e6 * _time_per_call(plant, context)
-    empty_us = 1e6 * _time_per_call(empty, empty.CreateDefaultContext())
+    setup_plant(context)
+    direct_plant = _direct_us(plant, context)
+    direct_empty = _direct_us(empty, empty.CreateDefaultContext())
     return {
-        "plant_derivative_us": plant_us,
-        "empty_leafsystem_derivative_us": empty_us,
-        "plant_over_empty": plant_us / empty_us,
+        "plant_in_simulator_us": plant_us,
+        "empty_in_simulator_us": empty_us,
+        "floor_ratio": plant_us / empty_us,
+        "plant_direct_us": direct_plant,
+        "empty_direct_us": direct_empty,
+        "direct_ratio": direct_plant / direct_empty,
     }
 
 
-def empty_in_simulator_us(steps: int = 20000) -> float:
-    """Wall time per derivative evaluation of the empty system inside a
-    Simulator (fixed-step RK2), which includes the Simulator's own overhead."""
-    from pydrake.systems.analysis import Simulator
-
-    simulator = Simulator(_EmptyContinuous(13))
-    integrator = simulator.get_mutable_integrator()
-    integrator.set_fixed_step_mode(True)
-    integrator.set_maximum_step_size(1e-3)
-    simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(steps * 1e-3)
-    wall = time.perf_counter() - start
-    return 1e6 * wall / integrator.get_num_derivative_evaluations()
+# --- the plant alone, and the MuJoCo peer ----------------------------------------
 
 
-def plant_real_time_factor(repeat: int = 3) -> dict:
+def plant_alone(repeat: int = 3) -> dict:
+    """The plant on the scripted profile with its default (error-controlled)
+    integrator, as in the plant demo."""
     robot = load_robot()
     profile = scripted_length_profile(robot)
-    walls, evals = [], 0
+    walls = []
     for _ in range(repeat):
         start = time.perf_counter()
         simulator, _ = simulate_plant_only(
             robot, profile, DURATION_S, default_simulator_config()
         )
         walls.append(time.perf_counter() - start)
-        evals = simulator.get_integrator().get_num_derivative_evaluations()
-    wall = min(walls)
     return {
-        "plant_sim_time_s": DURATION_S,
-        "plant_wall_time_s": wall,
-        "plant_real_time_factor": DURATION_S / wall,
-        "plant_derivative_evaluations": evals,
+        "sim_time_s": DURATION_S,
+        "wall_s": min(walls),
+        "rtf": DURATION_S / min(walls),
+        "derivative_evaluations": (
+            simulator.get_integrator().get_num_derivative_evaluations()
+        ),
         "integrator": "runge_kutta3, accuracy 1e-4, max step 10 ms",
     }
 
 
-def run_benchmarks(repeat: int = 3, stream=print) -> dict:
-    results = {
-        "machine": {
-            "processor": platform.processor() or platform.machine(),
-            "system": platform.platform(),
-        },
-        "versions": versions(),
+SAMPLE_PERIOD_S = 0.1  # where the peer trajectories are compared
+
+
+def _drake_samples(robot, profile, config) -> np.ndarray:
+    """Poses [p (3), quat (4)] every SAMPLE_PERIOD_S of the plant alone."""
+    from cdpr_drake.plant_demo import make_plant_only_diagram
+
+    diagram, plant = make_plant_only_diagram(robot, profile)
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(config, simulator)
+    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    plant.set_state(context, initial_pose())
+    simulator.Initialize()
+    rows = []
+    for t in _sample_times():
+        simulator.AdvanceTo(t)
+        x = context.get_continuous_state_vector().CopyToVector()
+        rows.append(np.concatenate([x[4:7], x[0:4] / np.linalg.norm(x[0:4])]))
+    return np.array(rows)
+
+
+def _sample_times() -> np.ndarray:
+    n = int(round(DURATION_S / SAMPLE_PERIOD_S))
+    return SAMPLE_PERIOD_S * np.arange(1, n + 1)
+
+
+def _trajectory_error(a, b) -> tuple[float, float]:
+    """Largest (position error m, rotation error deg) between pose samples."""
+    dp = np.linalg.norm(a[:, 0:3] - b[:, 0:3], axis=1).max()
+    dots = np.abs(np.sum(a[:, 3:7] * b[:, 3:7], axis=1)).clip(0.0, 1.0)
+    return float(dp), float(np.degrees(2 * np.arccos(dots)).max())
+
+
+def mujoco_model_xml(robot, X_WP0, lengths0, step: float) -> str:
+    """The plant as MJCF: one free body with the robot's mass and inertia,
+    and one spatial tendon per cable from exit point A_i to anchor B_i whose
+    spring has the dead band [0, l_i], i.e. pulls only when stretched."""
+    from cdpr_drake.kinematics import GRAVITY_W
+
+    q = X_WP0.rotation().ToQuaternion()
+    I = robot.I_Scm_P
+    sites_A = "".join(
+        f'<site name="A{i}" pos="{a[0]} {a[1]} {a[2]}"/>'
+        for i, a in enumerate(robot.p_WA)
+    )
+    sites_B = "".join(
+        f'<site name="B{i}" pos="{b[0]} {b[1]} {b[2]}"/>'
+        for i, b in enumerate(robot.p_PB)
+    )
+    tendons = "".join(
+        f'<spatial name="C{i}" stiffness="{robot.EA[i] / li}" '
+        f'damping="{robot.damping[i]}" springlength="0 {li}">'
+        f'<site site="A{i}"/><site site="B{i}"/></spatial>'
+        for i, li in enumerate(lengths0)
+    )
+    p, c, g = X_WP0.translation(), robot.p_PScm, GRAVITY_W
+    return f"""<mujoco>
+  <option timestep="{step}" integrator="RK4" gravity="{g[0]} {g[1]} {g[2]}">
+    <flag contact="disable"/>
+  </option>
+  <worldbody>{sites_A}
+    <body name="P" pos="{p[0]} {p[1]} {p[2]}" quat="{q.w()} {q.x()} {q.y()} {q.z()}">
+      <freejoint/>
+      <inertial pos="{c[0]} {c[1]} {c[2]}" mass="{robot.mass}"
+        fullinertia="{I[0, 0]} {I[1, 1]} {I[2, 2]} {I[0, 1]} {I[0, 2]} {I[1, 2]}"/>
+      {sites_B}
+    </body>
+  </worldbody>
+  <tendon>{tendons}</tendon>
+</mujoco>"""
+
+
+def mujoco_plant(robot, profile, duration: float, step: float):
+    """Steps the MuJoCo plant on the profile; returns (wall s, pose samples
+    [p, quat] every SAMPLE_PERIOD_S).
+    Before each step the rest lengths l(t), the stiffnesses EA/l and the
+    damping (only on cables that were taut) are set from the profile."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(
+        mujoco_model_xml(robot, initial_pose(), profile.l[0], step)
+    )
+    data = mujoco.MjData(model)
+    n = int(round(duration / step))
+    t = np.arange(n) * step
+    L = np.stack([np.interp(t, profile.t, col) for col in profile.l.T], axis=1)
+    K = robot.EA / L
+    c = robot.damping
+    lengthspring, stiffness, damping = (
+        model.tendon_lengthspring,
+        model.tendon_stiffness,
+        model.tendon_damping,
+    )
+    every = int(round(SAMPLE_PERIOD_S / step))
+    samples = np.empty((n // every, 7))
+    mujoco.mj_forward(model, data)
+    start = time.perf_counter()
+    for k in range(n):
+        lengthspring[:, 1] = L[k]
+        stiffness[:] = K[k]
+        damping[:] = np.where(data.ten_length > L[k], c, 0.0)
+        mujoco.mj_step(model, data)
+        if (k + 1) % every == 0:
+            samples[(k + 1) // every - 1] = data.qpos[0:7]
+    wall = time.perf_counter() - start
+    samples[:, 3:7] /= np.linalg.norm(samples[:, 3:7], axis=1, keepdims=True)
+    return wall, samples
+
+
+def mujoco_peer(repeat: int = 3, step: float = PEER_STEP_S) -> dict:
+    """Drake's plant and MuJoCo's on the same profile and the same fixed step
+    (Drake RK3, MuJoCo RK4), and how far each trajectory is from a tight
+    Drake reference (RK5, accuracy 1e-10), sampled every 0.1 s."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return {
+            "skipped": "MuJoCo is not installed (pip install -e '.[bench]'): "
+            "no peer comparison"
+        }
+    robot = load_robot()
+    profile = scripted_length_profile(robot)
+    fixed = SimulatorConfig(
+        integration_scheme="runge_kutta3", max_step_size=step, use_error_control=False
+    )
+    drake_walls = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        simulate_plant_only(robot, profile, DURATION_S, fixed)
+        drake_walls.append(time.perf_counter() - start)
+    reference = SimulatorConfig(
+        integration_scheme="runge_kutta5", accuracy=1e-10, max_step_size=step
+    )
+    ref = _drake_samples(robot, profile, reference)
+    runs = [mujoco_plant(robot, profile, DURATION_S, step) for _ in range(repeat)]
+    mj_wall = min(r[0] for r in runs)
+    drake_wall = min(drake_walls)
+    d_err = _trajectory_error(_drake_samples(robot, profile, fixed), ref)
+    m_err = _trajectory_error(runs[0][1], ref)
+    return {
+        "step_s": step,
+        "sim_time_s": DURATION_S,
+        "drake_wall_s": drake_wall,
+        "drake_rtf": DURATION_S / drake_wall,
+        "mujoco_wall_s": mj_wall,
+        "mujoco_rtf": DURATION_S / mj_wall,
+        "mujoco_ratio": drake_wall / mj_wall,
+        "drake_max_error_mm_deg": [1e3 * d_err[0], d_err[1]],
+        "mujoco_max_error_mm_deg": [1e3 * m_err[0], m_err[1]],
+        "drake": "runge_kutta3, fixed step",
+        "mujoco": "RK4, fixed step, from a Python loop",
     }
-    results.update(plant_real_time_factor(repeat))
-    results.update(derivative_costs())
-    results["empty_in_simulator_us_per_evaluation"] = empty_in_simulator_us()
-    results["plant_in_simulator_us_per_evaluation"] = (
-        1e6 * results["plant_wall_time_s"] / results["plant_derivative_evaluations"]
-    )
-    stream(f"machine: {results['machine']['system']}")
-    v = results["versions"]
-    stream(f"versions: python {v['python']}, drake {v['drake']}, numpy {v['numpy']}")
+
+
+# --- everything ------------------------------------------------------------------
+
+
+def _verdict(name, value) -> str:
+    op, bound = TARGETS[name]
+    if value is None:
+        return "not measured"
+    ok = value >= bound if op == ">=" else value <= bound
+    return f"{'met' if ok else 'NOT met'} (target {op} {bound:g})"
+
+
+def run_benchmarks(repeat: int = 3, full: bool = False, stream=print) -> dict:
+    """Measures every figure of issue 6 and prints them with the targets.
+    With full, the rendered `reproduce` is timed too (several minutes)."""
+    r = {"machine": machine()}
+    m = r["machine"]
+    v = m["versions"]
+    stream(f"machine: {m['processor']}, {m['cpus']} cpus, {m['system']}")
+    stream(f"load average (1, 5, 15 min): {m['load_average_1_5_15']}")
     stream(
-        f"plant alone, {DURATION_S:.0f} s of the scripted profile: "
-        f"{results['plant_wall_time_s']:.3f} s wall, "
-        f"{results['plant_real_time_factor']:.1f}x real time, "
-        f"{results['plant_derivative_evaluations']} derivative evaluations "
-        f"({results['integrator']})"
+        f"versions: python {v['python']}, drake {v['drake']}, numpy {v['numpy']}, "
+        f"scipy {v['scipy']}, mujoco {v['mujoco']}, commit {v['git_commit']}"
+    )
+
+    r["e4_geometric"] = g = e4_loop("geometric", E4_DURATION_S, repeat)
+    r["e4_geometric_loop_rtf"] = g["rtf"]
+    stream(
+        f"E4 geometric, {g['sim_time_s']:g} s, no recording: loop "
+        f"{g['loop_wall_s']:.2f} s, {g['rtf']:.1f}x real time, "
+        f"{g['derivative_evaluations']} derivative evaluations ({g['integrator']}): "
+        + _verdict("e4_geometric_loop_rtf", g["rtf"])
+    )
+    run_args = ["run", "E4", "--camera", "geometric", "--no-record"]
+    run_args += ["--duration", f"{E4_DURATION_S:g}", "--out", "{tmp}/E4"]
+    t = process_time(run_args, repeat=max(1, repeat - 1))
+    r["e4_geometric_process_s"] = t
+    stream(
+        f"`cdpr-drake {' '.join(run_args[:-2])}` as a process: {t:.2f} s: "
+        + _verdict("e4_geometric_process_s", t)
+    )
+
+    r["e4_rendered"] = rd = e4_loop("rendered", RENDERED_DURATION_S, 1)
+    r["e4_rendered_rtf"] = rd["rtf"]
+    stream(
+        f"E4 rendered, first {rd['sim_time_s']:g} s (of {E4_DURATION_S:g}), no "
+        f"recording: loop {rd['loop_wall_s']:.2f} s, {rd['rtf']:.2f}x real time "
+        f"(8 s would take about {E4_DURATION_S / rd['rtf']:.1f} s at that rate): "
+        + _verdict("e4_rendered_rtf", rd["rtf"])
+    )
+
+    t = process_time(["reproduce", "--out", "{tmp}/reproduce"])
+    r["reproduce_geometric_process_s"] = t
+    stream(
+        f"`cdpr-drake reproduce` (geometric) as a process: {t:.1f} s: "
+        + _verdict("reproduce_geometric_process_s", t)
+    )
+    t = None
+    if full:
+        t = process_time(["reproduce", "--camera", "rendered", "--out", "{tmp}/r"])
+    r["reproduce_rendered_process_s"] = t
+    stream(
+        "`cdpr-drake reproduce --camera rendered` as a process: "
+        + (f"{t:.1f} s: " if t is not None else "not measured (bench --full): ")
+        + _verdict("reproduce_rendered_process_s", t)
+    )
+
+    r["plant_alone"] = p = plant_alone(repeat)
+    stream(
+        f"plant alone, {p['sim_time_s']:g} s of the scripted profile: "
+        f"{p['wall_s']:.3f} s, {p['rtf']:.1f}x real time, "
+        f"{p['derivative_evaluations']} derivative evaluations ({p['integrator']})"
+    )
+    r["floor"] = f = floor(repeat)
+    r["floor_ratio"] = f["floor_ratio"]
+    stream(
+        f"floor, per derivative evaluation inside a Simulator (RK3, fixed "
+        f"{1e3 * PEER_STEP_S:g} ms): plant {f['plant_in_simulator_us']:.1f} us, "
+        f"empty Python LeafSystem {f['empty_in_simulator_us']:.2f} us, ratio "
+        f"{f['floor_ratio']:.1f}: " + _verdict("floor_ratio", f["floor_ratio"])
     )
     stream(
-        f"one derivative: plant {results['plant_derivative_us']:.1f} us, "
-        f"empty Python LeafSystem {results['empty_leafsystem_derivative_us']:.1f} us "
-        f"(ratio {results['plant_over_empty']:.1f}), direct calls"
+        f"  (direct calls: plant {f['plant_direct_us']:.1f} us, empty "
+        f"{f['empty_direct_us']:.2f} us, ratio {f['direct_ratio']:.1f})"
     )
+    r["mujoco"] = mj = mujoco_peer(repeat)
+    r["mujoco_ratio"] = mj.get("mujoco_ratio")
+    if "skipped" in mj:
+        stream(f"MuJoCo peer: skipped: {mj['skipped']}")
+    else:
+        stream(
+            f"MuJoCo peer, {mj['sim_time_s']:g} s of the profile, fixed "
+            f"{1e3 * mj['step_s']:g} ms step: Drake {mj['drake_wall_s']:.3f} s "
+            f"({mj['drake_rtf']:.0f}x, {mj['drake']}), MuJoCo "
+            f"{mj['mujoco_wall_s']:.3f} s ({mj['mujoco_rtf']:.0f}x, {mj['mujoco']}), "
+            f"ratio {mj['mujoco_ratio']:.1f}: "
+            + _verdict("mujoco_ratio", mj["mujoco_ratio"])
+        )
+        de, me = mj["drake_max_error_mm_deg"], mj["mujoco_max_error_mm_deg"]
+        stream(
+            f"  largest pose error vs Drake RK5 at 1e-10 (every 0.1 s): Drake "
+            f"{de[0]:.3f} mm / "
+            f"{de[1]:.4f} deg, MuJoCo {me[0]:.3f} mm / {me[1]:.4f} deg"
+        )
+
+    from cdpr_drake.visualizer import measure_recording_cost
+
+    cost = measure_recording_cost(repeat=max(1, repeat - 1))
+    r["recording"] = cost.to_dict()
     stream(
-        f"inside a Simulator, per evaluation: plant run "
-        f"{results['plant_in_simulator_us_per_evaluation']:.1f} us, empty system "
-        f"{results['empty_in_simulator_us_per_evaluation']:.1f} us"
+        f"recording cost, plant demo {cost.duration_s:g} s: run "
+        f"{cost.run_no_record_s:.2f} s without, {cost.run_record_s:.2f} s with "
+        f"(+{100 * cost.run_overhead:.0f} %), loop +{100 * cost.sim_overhead:.0f} %, "
+        f"recording.html {cost.recording_bytes / 1e6:.1f} MB"
     )
-    return results
+    r["targets"] = {k: _verdict(k, r[k]) for k in TARGETS}
+    return r

@@ -137,9 +137,14 @@ def add_all(sub) -> None:
     )
     p.set_defaults(func=sweep)
 
-    p = sub.add_parser("bench", help="benchmark the plant and print its speed")
+    p = sub.add_parser(
+        "bench", help="measure the speed figures of issue 6 against their targets"
+    )
     p.add_argument("--json", default=None, help="also write the figures here")
-    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--repeat", type=int, default=3, help="best of this many runs")
+    p.add_argument(
+        "--full", action="store_true", help="also time the rendered reproduce (slow)"
+    )
     p.set_defaults(func=bench)
 
 
@@ -201,7 +206,9 @@ def sweep(args) -> int:
 def bench(args) -> int:
     from cdpr_drake.bench import run_benchmarks
 
-    results = run_benchmarks(repeat=args.repeat)
+    if args.repeat < 1:
+        raise ConfigError(f"--repeat: expected at least 1, got {args.repeat}")
+    results = run_benchmarks(repeat=args.repeat, full=args.full)
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
     return 0
