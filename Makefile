@@ -22,6 +22,7 @@ test: venv
 	$(BIN)/python -m pytest -q
 
 bench: venv
+	$(BIN)/python -m pip install --quiet -e ".[dev,bench]"
 	$(BIN)/cdpr-drake bench --json bench.json
 
 lint: venv
