@@ -25,7 +25,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput
 
 from cdpr_drake.camera import GeometricCamera, add_rendered_camera
@@ -54,6 +54,7 @@ from cdpr_drake.kinematics import (
     pretensioned_lengths,
     unstretched_lengths,
 )
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.plant import CablePlant
 from cdpr_drake.robot import Robot
 from cdpr_drake.runlog import (
@@ -75,7 +76,7 @@ from cdpr_drake.tda import (
 from cdpr_drake.winches import Winches
 
 
-class StabilityMonitor(LeafSystem):
+class StabilityMonitor(DiscreteLeafSystem):
     """The stability criterion of eq. 10, evaluated online for the logs.
 
     Input ports:
