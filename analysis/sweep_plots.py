@@ -46,7 +46,7 @@ def plot_sweep(table: list, out_dir) -> list[Path]:
     numeric = [p for p in params if all(_number(r.get(p)) is not None for r in table)]
     # Per-sample draws (seed, random parameters) are not worth a figure each.
     distinct = {p: sorted({_number(r[p]) for r in table}) for p in numeric}
-    numeric = [p for p in numeric if 1 < len(distinct[p]) <= 50]
+    numeric = [p for p in numeric if p != "param:seed" and 1 < len(distinct[p]) <= 50]
     paths = []
     out_dir.mkdir(parents=True, exist_ok=True)
     for p in numeric:
