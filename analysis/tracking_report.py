@@ -25,11 +25,14 @@ def _label(run_dir) -> str:
         return Path(run_dir).name
     m = json.loads(path.read_text())
     name = "VS + TCA" if m.get("tca_enabled") else "VS"
-    end = (
-        f"failed in lap {m['failure_lap']}"
-        if m.get("failure_lap")
-        else f"{m['laps_completed']} laps"
-    )
+    if not m.get("fixed_tag", True):
+        name += ", no known tag"
+    if m.get("failure_lap"):
+        end = f"failed in lap {m['failure_lap']}"
+    elif m.get("status") == "interrupted":
+        end = f"stopped after {m['laps_completed']} laps, no failure"
+    else:
+        end = f"{m['laps_completed']} laps, no failure"
     return f"{name}: {end}"
 
 
