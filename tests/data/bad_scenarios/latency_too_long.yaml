@@ -1,2 +1,2 @@
-# expect: latency_s: expected less than the control and TCA periods
+# expect: latency_s: expected less than the control period and twice the tension loop
 latency_s: 0.05
