@@ -167,11 +167,15 @@ class Scenario:
     # Injected faults (cdpr_drake.faults): cable breaks, sensor, camera and
     # winch faults, with times.
     faults: list[FaultConfig] = dataclasses.field(default_factory=list)
+    # Error-controlled RK3 at 1e-3 with steps up to the 40 ms control period:
+    # 30 % fewer derivative evaluations than 1e-4 / 10 ms, and E4 stays within
+    # 0.02 mm and 0.005° of RK5 at 1e-9 (tests/test_accuracy.py). Fixed-step
+    # RK2/RK3 at 2-6.5 ms cost as much and were off by 1.4-3.2 mm.
     simulator: SimulatorConfig = dataclasses.field(
         default_factory=lambda: SimulatorConfig(
             integration_scheme="runge_kutta3",
-            accuracy=1e-4,
-            max_step_size=0.01,
+            accuracy=1e-3,
+            max_step_size=0.04,
         )
     )
     record: bool = True
