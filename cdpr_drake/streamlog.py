@@ -15,15 +15,16 @@ arrays) and "t", the sample times.
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus
 
 from cdpr_drake.errors import ConfigError
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.runlog import atomic_write
 
 CHUNK_PATTERN = "chunk_{:05d}.npz"
 
 
-class StreamLogger(LeafSystem):
+class StreamLogger(DiscreteLeafSystem):
     """Logs named vector signals to chunk files.
 
     Input ports: one vector port per entry of `sizes` ({name: size}), with

@@ -32,7 +32,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import Adder
 
 from cdpr_drake.camera import (
@@ -63,6 +63,7 @@ from cdpr_drake.kinematics import (
     jacobian,
     static_tensions,
 )
+from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.plant import CablePlant
 from cdpr_drake.runlog import (
     RunDirectory,
@@ -353,7 +354,7 @@ def path_tensions(scenario: TrackingScenario, robot, samples: int = 72):
 # --- the blocks of the tracking diagram --------------------------------------
 
 
-class MobileRobot(LeafSystem):
+class MobileRobot(DiscreteLeafSystem):
     """The robot that carries the tag round the track; a function of time.
 
     Output ports:
@@ -385,7 +386,7 @@ class MobileRobot(LeafSystem):
         )
 
 
-class TwoTagCamera(LeafSystem):
+class TwoTagCamera(DiscreteLeafSystem):
     """The geometric camera of camera.GeometricCamera, with the servoed tag
     moving (its pose an input) and a fixed tag of another id.
 
@@ -473,7 +474,7 @@ class TwoTagCamera(LeafSystem):
         x.SetFromVector(v)
 
 
-class KnownTagCorrection(LeafSystem):
+class KnownTagCorrection(DiscreteLeafSystem):
     """The pose correction from the fixed tag of known pose.
 
     Input ports:
