@@ -84,6 +84,8 @@ class StabilityMonitor(DiscreteLeafSystem):
       X_WP_hat (RigidTransform): estimated pose (PoseEstimator).
       features (6), depth (1), theta_u_CdC (3): measured features.
       tension_measured (m): measured tensions, for the taut mask.
+      X_WT (RigidTransform): the tag's pose, only with moving_tag=True (the
+        tracking experiment); otherwise the scenario's fixed camera.X_WT.
     Output port:
       stability (2): [smallest eigenvalue of the symmetric part of Π,
         number of cables with measured tension ≥ τ_t].
@@ -95,7 +97,7 @@ class StabilityMonitor(DiscreteLeafSystem):
     evaluated, i.e. by the logger.
     """
 
-    def __init__(self, models: Models, scenario: Scenario):
+    def __init__(self, models: Models, scenario: Scenario, moving_tag: bool = False):
         super().__init__()
         self._models = models
         self._X_WT = scenario.camera.X_WT_transform()
@@ -111,10 +113,16 @@ class StabilityMonitor(DiscreteLeafSystem):
         self.depth_input = self.DeclareVectorInputPort("depth", 1)
         self.theta_u_CdC_input = self.DeclareVectorInputPort("theta_u_CdC", 3)
         self.tension_measured_input = self.DeclareVectorInputPort("tension_measured", m)
+        self.X_WT_input = None
+        if moving_tag:
+            self.X_WT_input = self.DeclareAbstractInputPort("X_WT", rt.Clone())
         self.stability_output = self.DeclareVectorOutputPort("stability", 2, self._calc)
 
-    def criterion(self, X_WP, X_WP_hat, s, Z, tu, tau_m) -> tuple[float, int]:
-        X_CT = self._models.true_X_PC.inverse() @ X_WP.inverse() @ self._X_WT
+    def criterion(
+        self, X_WP, X_WP_hat, s, Z, tu, tau_m, X_WT=None
+    ) -> tuple[float, int]:
+        X_WT = self._X_WT if X_WT is None else X_WT
+        X_CT = self._models.true_X_PC.inverse() @ X_WP.inverse() @ X_WT
         s_true, Z_true, tu_true = features_from_pose(X_CT, self._X_CdT)
         L_s = interaction_matrix(
             rotation_from_theta_u(tu_true), s_true[3], s_true[4], Z_true
@@ -134,6 +142,7 @@ class StabilityMonitor(DiscreteLeafSystem):
             self.depth_input.Eval(context)[0],
             self.theta_u_CdC_input.Eval(context),
             self.tension_measured_input.Eval(context),
+            None if self.X_WT_input is None else self.X_WT_input.Eval(context),
         )
         output.SetFromVector([min_eig, n_taut])
 

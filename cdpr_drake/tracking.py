@@ -53,14 +53,11 @@ from cdpr_drake.control import (
     CableJacobian,
     PoseEstimator,
     VisualServoLaw,
-    rotation_from_theta_u,
 )
 from cdpr_drake.errors import ConfigError
 from cdpr_drake.feature_extraction import FeatureExtraction
-from cdpr_drake.features import features_from_pose, interaction_matrix
 from cdpr_drake.kinematics import (
     GRAVITY_W,
-    jacobian,
     static_tensions,
 )
 from cdpr_drake.leaf_system import DiscreteLeafSystem
@@ -75,7 +72,6 @@ from cdpr_drake.runlog import (
 )
 from cdpr_drake.scenario import Models, Scenario, make_models
 from cdpr_drake.sensors import TensionSensors
-from cdpr_drake.stability import stability_matrix, stability_min_eig
 from cdpr_drake.streamlog import StreamLogger
 from cdpr_drake.tca import TensionCorrection
 from cdpr_drake.winches import Winches
@@ -514,46 +510,6 @@ class KnownTagCorrection(DiscreteLeafSystem):
         output.set_value(self.correction(self.X_CT2_input.Eval(context)))
 
 
-class TrackingStabilityMonitor(StabilityMonitor):
-    """StabilityMonitor (eq. 10) with the tag pose as an input, since the
-    true features depend on where the robot's tag is.
-
-    Input ports: those of StabilityMonitor, plus X_WT (abstract
-    RigidTransform), the robot's tag pose. Output port: stability (2).
-    """
-
-    def __init__(self, models: Models, scenario: Scenario):
-        super().__init__(models, scenario)
-        self.X_WT_input = self.DeclareAbstractInputPort(
-            "X_WT", AbstractValue.Make(RigidTransform())
-        )
-
-    def criterion_at(self, X_WT, X_WP, X_WP_hat, s, Z, tu, tau_m):
-        X_CT = self._models.true_X_PC.inverse() @ X_WP.inverse() @ X_WT
-        s_true, Z_true, tu_true = features_from_pose(X_CT, self._X_CdT)
-        L_s = interaction_matrix(
-            rotation_from_theta_u(tu_true), s_true[3], s_true[4], Z_true
-        )
-        L_s_hat = interaction_matrix(rotation_from_theta_u(tu), s[3], s[4], Z)
-        A = jacobian(self._models.true_robot, X_WP)
-        A_hat = jacobian(self._models.nominal_robot, X_WP_hat)
-        taut = np.asarray(tau_m) >= self._tau_t
-        Pi = stability_matrix(L_s, self._A_d, A, A_hat, self._A_d_hat, L_s_hat, taut)
-        return stability_min_eig(Pi), int(taut.sum())
-
-    def _calc(self, context, output):
-        min_eig, n_taut = self.criterion_at(
-            self.X_WT_input.Eval(context),
-            self.X_WP_input.Eval(context),
-            self.X_WP_hat_input.Eval(context),
-            self.features_input.Eval(context),
-            self.depth_input.Eval(context)[0],
-            self.theta_u_CdC_input.Eval(context),
-            self.tension_measured_input.Eval(context),
-        )
-        output.SetFromVector([min_eig, n_taut])
-
-
 # --- the diagram -------------------------------------------------------------
 
 
@@ -572,7 +528,7 @@ class TrackingHandles:
     law: VisualServoLaw
     estimator: PoseEstimator
     tca: TensionCorrection
-    monitor: TrackingStabilityMonitor
+    monitor: StabilityMonitor
     logger: StreamLogger | None
     models: Models
     track: Track
@@ -673,7 +629,7 @@ def make_tracking_diagram(
     )
     adder = b.AddNamedSystem("VS+TCA", Adder(2, m))
     monitor = b.AddNamedSystem(
-        "StabilityMonitor", TrackingStabilityMonitor(models, scenario)
+        "StabilityMonitor", StabilityMonitor(models, scenario, moving_tag=True)
     )
     for name in ("features", "depth", "theta_u_CdC", "visible"):
         b.Connect(features.GetOutputPort(name), law.GetInputPort(name))
@@ -1101,7 +1057,6 @@ __all__ = [
     "Track",
     "TrackConfig",
     "TrackingScenario",
-    "TrackingStabilityMonitor",
     "TwoTagCamera",
     "follow_pose",
     "load_tracking_scenario",
