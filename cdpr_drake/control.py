@@ -22,7 +22,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 
-from cdpr_drake.errors import ConfigError
+from cdpr_drake.errors import ConfigError, non_negative_number, positive_number
 from cdpr_drake.features import drake_twist, interaction_matrix_inverse, skew
 from cdpr_drake.kinematics import jacobian
 from cdpr_drake.leaf_system import DiscreteLeafSystem
@@ -33,23 +33,6 @@ from cdpr_drake.robot import Robot
 # M_drake @ TWIST_SWAP, where M_drake acts on [ω; v]; a map between twists
 # converts as M_drake = TWIST_SWAP @ M_paper @ TWIST_SWAP.
 TWIST_SWAP = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
-
-
-def _positive(value, field: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float | np.floating | np.integer)
-        or not math.isfinite(value)
-        or value <= 0
-    ):
-        raise ConfigError(f"{field}: expected a positive finite number, got {value!r}")
-    return float(value)
-
-
-def _non_negative(value, field: str) -> float:
-    if value == 0:
-        return 0.0
-    return _positive(value, field)
 
 
 def _rigid_transform(value, field: str) -> RigidTransform:
@@ -94,8 +77,8 @@ class AdaptiveGain:
     slope_at_zero: float = 30.0
 
     def validate(self, where: str = "adaptive") -> None:
-        lam_inf = _positive(self.gain_at_infinity, f"{where}.gain_at_infinity")
-        lam_0 = _positive(self.gain_at_zero, f"{where}.gain_at_zero")
+        lam_inf = positive_number(self.gain_at_infinity, f"{where}.gain_at_infinity")
+        lam_0 = positive_number(self.gain_at_zero, f"{where}.gain_at_zero")
         if lam_0 < lam_inf:
             raise ConfigError(
                 f"{where}.gain_at_zero: expected at least gain_at_infinity "
@@ -154,9 +137,9 @@ class VisualServoLaw(DiscreteLeafSystem):
         offset: float = 0.0,
     ):
         super().__init__()
-        self._period = _positive(period, "period")
-        self._offset = _non_negative(offset, "offset")
-        self._lambda = _positive(lambda_gain, "lambda_gain")
+        self._period = positive_number(period, "period")
+        self._offset = non_negative_number(offset, "offset")
+        self._lambda = positive_number(lambda_gain, "lambda_gain")
         s_star = np.asarray(s_desired, dtype=float)
         if s_star.shape != (6,) or not np.all(np.isfinite(s_star)):
             raise ConfigError(
@@ -374,8 +357,8 @@ class PoseEstimator(DiscreteLeafSystem):
         offset: float = 0.0,
     ):
         super().__init__()
-        self._period = _positive(period, "period")
-        self._offset = _non_negative(offset, "offset")
+        self._period = positive_number(period, "period")
+        self._offset = non_negative_number(offset, "offset")
         X_WP0 = _rigid_transform(X_WP0, "X_WP0")
         q0 = X_WP0.rotation().ToQuaternion().wxyz()
         self._quat_index = self.DeclareDiscreteState(q0)

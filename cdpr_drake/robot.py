@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from cdpr_drake.config import load_yaml
-from cdpr_drake.errors import ConfigError
+from cdpr_drake.errors import ConfigError, non_negative_number, positive_number
 
 
 @dataclasses.dataclass
@@ -148,20 +148,6 @@ def _per_cable(value, m: int, field: str, positive: bool) -> np.ndarray:
     return a
 
 
-def _positive(value, field: str) -> float:
-    if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-        raise ConfigError(f"{field}: expected a positive finite number, got {value}")
-    return float(value)
-
-
-def _non_negative(value, field: str) -> float:
-    if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-        raise ConfigError(
-            f"{field}: expected a non-negative finite number, got {value}"
-        )
-    return float(value)
-
-
 def _distinct(points: np.ndarray, field: str) -> None:
     m = len(points)
     for i in range(m):
@@ -183,7 +169,7 @@ def _validate(c: RobotConfig, where: str) -> Robot:
     p_PB = _array(c.anchor_points_P, (m, 3), f"{where}.anchor_points_P")
     _distinct(p_WA, f"{where}.exit_points_W")
     _distinct(p_PB, f"{where}.anchor_points_P")
-    mass = _positive(c.mass_kg, f"{where}.mass_kg")
+    mass = positive_number(c.mass_kg, f"{where}.mass_kg")
     com = _array(c.com_P, (3,), f"{where}.com_P")
     inertia = _array(c.inertia_P_about_com, (3, 3), f"{where}.inertia_P_about_com")
     if not np.allclose(inertia, inertia.T, atol=1e-12, rtol=1e-9):
@@ -204,14 +190,16 @@ def _validate(c: RobotConfig, where: str) -> Robot:
     damping = _per_cable(
         c.cable_damping_Ns_per_m, m, f"{where}.cable_damping_Ns_per_m", positive=False
     )
-    max_tension = _positive(c.max_tension_N, f"{where}.max_tension_N")
+    max_tension = positive_number(c.max_tension_N, f"{where}.max_tension_N")
     size = _array(c.platform_size_m, (3,), f"{where}.platform_size_m")
     if np.any(size <= 0):
         raise ConfigError(f"{where}.platform_size_m: expected positive sizes")
     w = c.winch
-    _positive(w.max_velocity_m_per_s, f"{where}.winch.max_velocity_m_per_s")
-    _positive(w.max_acceleration_m_per_s2, f"{where}.winch.max_acceleration_m_per_s2")
-    _non_negative(w.time_constant_s, f"{where}.winch.time_constant_s")
+    positive_number(w.max_velocity_m_per_s, f"{where}.winch.max_velocity_m_per_s")
+    positive_number(
+        w.max_acceleration_m_per_s2, f"{where}.winch.max_acceleration_m_per_s2"
+    )
+    non_negative_number(w.time_constant_s, f"{where}.winch.time_constant_s")
     s = c.tension_sensor
     for name in ("min_N", "max_N"):
         v = getattr(s, name)
@@ -221,8 +209,8 @@ def _validate(c: RobotConfig, where: str) -> Robot:
         raise ConfigError(
             f"{where}.tension_sensor.max_N: expected more than min_N ({s.min_N})"
         )
-    _non_negative(s.accuracy_N, f"{where}.tension_sensor.accuracy_N")
-    _non_negative(s.repeatability_N, f"{where}.tension_sensor.repeatability_N")
+    non_negative_number(s.accuracy_N, f"{where}.tension_sensor.accuracy_N")
+    non_negative_number(s.repeatability_N, f"{where}.tension_sensor.repeatability_N")
     return Robot(
         name=c.name,
         p_WA=p_WA,

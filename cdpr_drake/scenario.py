@@ -29,7 +29,12 @@ from cdpr_drake.camera import (
 )
 from cdpr_drake.config import load_yaml
 from cdpr_drake.control import AdaptiveGain
-from cdpr_drake.errors import ConfigError
+from cdpr_drake.errors import (
+    ConfigError,
+    finite_number,
+    non_negative_number,
+    positive_number,
+)
 from cdpr_drake.faults import FaultConfig, validate_faults
 from cdpr_drake.kinematics import static_tensions
 from cdpr_drake.robot import Robot, load_robot
@@ -211,10 +216,10 @@ class Scenario:
 
     def validate(self) -> None:
         """Refuses a bad scenario with one line naming the field."""
-        _positive(self.duration_s, "duration_s")
-        _positive(self.control_rate_hz, "control_rate_hz")
-        _positive(self.lambda_gain, "lambda_gain")
-        _positive(self.tca.rate_hz, "tca.rate_hz")
+        positive_number(self.duration_s, "duration_s")
+        positive_number(self.control_rate_hz, "control_rate_hz")
+        positive_number(self.lambda_gain, "lambda_gain")
+        positive_number(self.tca.rate_hz, "tca.rate_hz")
         if not 25.0 <= self.tca.rate_hz <= 512.0:
             raise ConfigError(
                 f"tca.rate_hz: expected 25 to 512 Hz (paper Sec. IV-A), got "
@@ -226,11 +231,11 @@ class Scenario:
             raise ConfigError("tca.tau_threshold_N: expected a finite number")
         self._validate_tension_management()
         if self.log_rate_hz is not None:
-            _positive(self.log_rate_hz, "log_rate_hz")
+            positive_number(self.log_rate_hz, "log_rate_hz")
         if not (isinstance(self.slack_m, int | float) and self.slack_m >= 0):
             raise ConfigError(f"slack_m: expected a length ≥ 0 m, got {self.slack_m}")
-        _non_negative(self.settle_s, "settle_s")
-        _non_negative(self.latency_s, "latency_s")
+        non_negative_number(self.settle_s, "settle_s")
+        non_negative_number(self.latency_s, "latency_s")
         # The tension loop updates latency/2 after its sensors (closed_loop.py,
         # "Timing"), so 512 Hz (1.95 ms) works with the default 2 ms latency.
         if self.latency_s >= self.control_period or (
@@ -240,7 +245,7 @@ class Scenario:
                 f"latency_s: expected less than the control period and twice the "
                 f"tension loop's period, got {self.latency_s}"
             )
-        _non_negative(self.pretension_min_N, "pretension_min_N")
+        non_negative_number(self.pretension_min_N, "pretension_min_N")
         self.camera.validate()
         if self.adaptive is not None:
             self.adaptive.validate("adaptive")
@@ -250,10 +255,10 @@ class Scenario:
                 raise ConfigError(f"{name}: expected xyz and rxyz_deg of 3 numbers")
             if not np.all(np.isfinite(pose.xyz + pose.rxyz_deg)):
                 raise ConfigError(f"{name}: expected finite numbers")
-        _positive(self.end.converged_tolerance, "end.converged_tolerance")
-        _non_negative(self.end.converged_hold_s, "end.converged_hold_s")
-        _non_negative(self.end.target_lost_timeout_s, "end.target_lost_timeout_s")
-        _positive(self.end.max_speed_m_per_s, "end.max_speed_m_per_s")
+        positive_number(self.end.converged_tolerance, "end.converged_tolerance")
+        non_negative_number(self.end.converged_hold_s, "end.converged_hold_s")
+        non_negative_number(self.end.target_lost_timeout_s, "end.target_lost_timeout_s")
+        positive_number(self.end.max_speed_m_per_s, "end.max_speed_m_per_s")
         for name, seed in (("seed", self.seed), ("camera.seed", self.camera.seed)):
             if isinstance(seed, bool) or not isinstance(seed, int):
                 raise ConfigError(f"{name}: expected a whole number, got {seed!r}")
@@ -267,9 +272,9 @@ class Scenario:
                 f"simulator.integration_scheme: expected one of "
                 f"{GetIntegrationSchemes()}, got {scheme!r}"
             )
-        _positive(self.simulator.accuracy, "simulator.accuracy")
-        _positive(self.simulator.max_step_size, "simulator.max_step_size")
-        _non_negative(
+        positive_number(self.simulator.accuracy, "simulator.accuracy")
+        positive_number(self.simulator.max_step_size, "simulator.max_step_size")
+        non_negative_number(
             self.simulator.target_realtime_rate, "simulator.target_realtime_rate"
         )
         self._validate_against_robot()
@@ -285,16 +290,16 @@ class Scenario:
                 f"pretension: expected 'maxmin' or 'tda', got {self.pretension!r}"
             )
         t = self.tda
-        _positive(t.rate_hz, "tda.rate_hz")
+        positive_number(t.rate_hz, "tda.rate_hz")
         if not 25.0 <= t.rate_hz <= 512.0:
             raise ConfigError(
                 f"tda.rate_hz: expected 25 to 512 Hz (as the TCA), got {t.rate_hz}"
             )
-        _non_negative(t.tau_lb_N, "tda.tau_lb_N")
+        non_negative_number(t.tau_lb_N, "tda.tau_lb_N")
         if t.tau_ref_N is not None:
-            _finite(t.tau_ref_N, "tda.tau_ref_N")
-        _non_negative(t.k, "tda.k")
-        _non_negative(t.deadband_N, "tda.deadband_N")
+            finite_number(t.tau_ref_N, "tda.tau_ref_N")
+        non_negative_number(t.k, "tda.k")
+        non_negative_number(t.deadband_N, "tda.deadband_N")
 
     def _validate_tda_against_robot(self, robot: Robot, X_WP0) -> None:
         """The TDA's bounds, its feasibility at the initial pose and the gain
@@ -390,58 +395,26 @@ class Scenario:
         return yaml_load(data=self.to_yaml()) or {}
 
 
-def _positive(value, field: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float)
-        or not math.isfinite(value)
-        or value <= 0
-    ):
-        raise ConfigError(f"{field}: expected a positive number, got {value!r}")
-    return float(value)
-
-
-def _non_negative(value, field: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float)
-        or not math.isfinite(value)
-        or value < 0
-    ):
-        raise ConfigError(f"{field}: expected a number ≥ 0, got {value!r}")
-    return float(value)
-
-
 def _distribution(d, field: str) -> None:
     """A model-error distribution that can be sampled: finite numbers, a
     non-negative stddev, min ≤ max, at least one value."""
     if isinstance(d, Gaussian):
-        _finite(d.mean, f"{field}.mean")
-        _non_negative(d.stddev, f"{field}.stddev")
+        finite_number(d.mean, f"{field}.mean")
+        non_negative_number(d.stddev, f"{field}.stddev")
     elif isinstance(d, Uniform):
-        _finite(d.min, f"{field}.min")
-        _finite(d.max, f"{field}.max")
+        finite_number(d.min, f"{field}.min")
+        finite_number(d.max, f"{field}.max")
         if d.min > d.max:
             raise ConfigError(f"{field}.max: expected ≥ min ({d.min}), got {d.max}")
     elif isinstance(d, UniformDiscrete):
         if len(d.values) == 0:
             raise ConfigError(f"{field}.values: expected at least one value")
         for i, v in enumerate(d.values):
-            _finite(v, f"{field}.values[{i}]")
+            finite_number(v, f"{field}.values[{i}]")
     elif isinstance(d, Deterministic):
-        _finite(d.value, f"{field}.value")
+        finite_number(d.value, f"{field}.value")
     else:
-        _finite(d, field)
-
-
-def _finite(value, field: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float)
-        or not math.isfinite(value)
-    ):
-        raise ConfigError(f"{field}: expected a finite number, got {value!r}")
-    return float(value)
+        finite_number(d, field)
 
 
 def load_robot_checked(name_or_path: str) -> Robot:

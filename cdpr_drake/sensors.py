@@ -4,12 +4,10 @@ Paper Fig. 4, block "TensionSensors"; the sensors are near the anchors B_i,
 with the range, accuracy and repeatability of DESIGN.md section 4.
 """
 
-import math
-
 import numpy as np
 from pydrake.systems.framework import BasicVector
 
-from cdpr_drake.errors import ConfigError
+from cdpr_drake.errors import ConfigError, finite_number
 from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.robot import Robot
 
@@ -64,15 +62,15 @@ class TensionSensors(DiscreteLeafSystem):
         if num_cables < 1:
             raise ConfigError(f"num_cables: expected at least 1, got {num_cables}")
         m = int(num_cables)
-        period = _number(period, "period")
+        period = finite_number(period, "period")
         if period <= 0:
             raise ConfigError(f"period: expected a positive number of s, got {period}")
-        min_N = _number(min_N, "min_N")
-        max_N = _number(max_N, "max_N")
+        min_N = finite_number(min_N, "min_N")
+        max_N = finite_number(max_N, "max_N")
         if min_N >= max_N:
             raise ConfigError(f"max_N: expected more than min_N ({min_N}), got {max_N}")
-        accuracy_N = _number(accuracy_N, "accuracy_N")
-        repeatability_N = _number(repeatability_N, "repeatability_N")
+        accuracy_N = finite_number(accuracy_N, "accuracy_N")
+        repeatability_N = finite_number(repeatability_N, "repeatability_N")
         if accuracy_N < 0:
             raise ConfigError(f"accuracy_N: expected >= 0, got {accuracy_N}")
         if repeatability_N < 0:
@@ -151,12 +149,3 @@ class TensionSensors(DiscreteLeafSystem):
             self._measured_index, np.clip(tau, self._min_N, self._max_N)
         )
         discrete_state.set_value(self._count_index, [k + 1.0])
-
-
-def _number(value, field: str) -> float:
-    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool
-    )
-    if not ok or not math.isfinite(value):
-        raise ConfigError(f"{field}: expected a finite number, got {value!r}")
-    return float(value)

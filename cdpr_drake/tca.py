@@ -1,21 +1,9 @@
 """The tension correction algorithm (TCA) of paper Sec. III, eq. 11."""
 
-import math
-
 import numpy as np
 
-from cdpr_drake.errors import ConfigError
+from cdpr_drake.errors import ConfigError, finite_number
 from cdpr_drake.leaf_system import DiscreteLeafSystem
-
-
-def _finite(value, field: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float | np.floating | np.integer)
-        or not math.isfinite(value)
-    ):
-        raise ConfigError(f"{field}: expected a finite number, got {value!r}")
-    return float(value)
 
 
 def tension_correction(tension_measured, tau_threshold: float, k_c: float):
@@ -65,7 +53,7 @@ class TensionCorrection(DiscreteLeafSystem):
         offset: float = 0.0,
     ):
         super().__init__()
-        period = _finite(period, "period")
+        period = finite_number(period, "period")
         if period <= 0:
             raise ConfigError(f"period: expected a positive number, got {period}")
         if (
@@ -76,11 +64,11 @@ class TensionCorrection(DiscreteLeafSystem):
             raise ConfigError(
                 f"num_cables: expected a positive integer, got {num_cables!r}"
             )
-        self._tau_t = _finite(tau_threshold, "tau_threshold")
-        self._k_c = _finite(k_c, "k_c")
+        self._tau_t = finite_number(tau_threshold, "tau_threshold")
+        self._k_c = finite_number(k_c, "k_c")
         if self._k_c < 0:
             raise ConfigError(f"k_c: expected a non-negative number, got {k_c}")
-        offset = _finite(offset, "offset")
+        offset = finite_number(offset, "offset")
         if offset < 0:
             raise ConfigError(f"offset: expected a number ≥ 0, got {offset}")
         self._period = period

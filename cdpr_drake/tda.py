@@ -31,38 +31,26 @@ tension is shortened, one above it lengthened. Unlike the TCA it acts in both
 directions and needs the platform pose, through τ_d.
 """
 
-import math
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from scipy.optimize import linprog
 
-from cdpr_drake.errors import ConfigError
+from cdpr_drake.errors import ConfigError, finite_number
 from cdpr_drake.kinematics import GRAVITY_W, gravity_wrench, wrench_matrix
 from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.robot import Robot
 
 
-def _finite(value, field: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float | np.floating | np.integer)
-        or not math.isfinite(value)
-    ):
-        raise ConfigError(f"{field}: expected a finite number, got {value!r}")
-    return float(value)
-
-
 def _period(period) -> float:
-    period = _finite(period, "period")
+    period = finite_number(period, "period")
     if period <= 0:
         raise ConfigError(f"period: expected a positive number, got {period}")
     return period
 
 
 def _offset(offset) -> float:
-    offset = _finite(offset, "offset")
+    offset = finite_number(offset, "offset")
     if offset < 0:
         raise ConfigError(f"offset: expected a number ≥ 0, got {offset}")
     return offset
@@ -320,15 +308,15 @@ class TdaLengthCorrection(DiscreteLeafSystem):
         super().__init__()
         self._period = _period(period)
         offset = _offset(offset)
-        self._k = _finite(k, "k")
+        self._k = finite_number(k, "k")
         if self._k < 0:
             raise ConfigError(f"k: expected a non-negative number, got {k}")
-        self._deadband = _finite(deadband, "deadband")
+        self._deadband = finite_number(deadband, "deadband")
         if self._deadband < 0:
             raise ConfigError(f"deadband: expected a number ≥ 0, got {deadband}")
         if max_correction is None:
             max_correction = robot.winch.max_velocity_m_per_s
-        self._max = _finite(max_correction, "max_correction")
+        self._max = finite_number(max_correction, "max_correction")
         if self._max <= 0:
             raise ConfigError(
                 f"max_correction: expected a positive number, got {max_correction}"

@@ -34,24 +34,16 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.trajectories import PiecewisePose
 from scipy.optimize import linprog
 
-from cdpr_drake.errors import ConfigError
+from cdpr_drake.errors import ConfigError, finite_number
 from cdpr_drake.kinematics import GRAVITY_W, gravity_wrench, wrench_matrix
 from cdpr_drake.robot import Robot
 
 
-def _number(value, field: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float | np.floating | np.integer)
-        or not math.isfinite(value)
-    ):
-        raise ConfigError(f"{field}: expected a finite number, got {value!r}")
-    return float(value)
-
-
 def _tension_bounds(robot: Robot, tau_lb, tau_max) -> tuple[float, float]:
-    tau_lb = _number(tau_lb, "tau_lb")
-    tau_max = robot.max_tension if tau_max is None else _number(tau_max, "tau_max")
+    tau_lb = finite_number(tau_lb, "tau_lb")
+    tau_max = (
+        robot.max_tension if tau_max is None else finite_number(tau_max, "tau_max")
+    )
     if tau_lb < 0:
         raise ConfigError(f"tau_lb: expected a tension ≥ 0 N, got {tau_lb}")
     if tau_max <= tau_lb:

@@ -1,2 +1,2 @@
-# expect: robot.max_tension_N: expected a positive finite number
+# expect: robot.max_tension_N: expected a positive number
 robot: robots/max_tension_zero.yaml
