@@ -52,6 +52,8 @@ TARGETS = {
     "reproduce_rendered_process_s": ("<=", 60.0),
     "floor_ratio": ("<=", 3.0),
     "mujoco_ratio": ("<=", 5.0),
+    # Issue 3: rendering plus detection and PnP of one frame.
+    "camera_frame_ms": ("<=", 15.0),
 }
 E4_DURATION_S = 8.0
 RENDERED_DURATION_S = 2.0
@@ -389,6 +391,62 @@ def mujoco_peer(repeat: int = 3, step: float = PEER_STEP_S) -> dict:
 # --- everything ------------------------------------------------------------------
 
 
+def camera_frame_costs(frames: int = 20) -> dict:
+    """Per-frame cost of the rendered camera (issue 3): one render of the
+    RgbdSensor's colour image, and ArUco detection plus solvePnP on it, at
+    poses along the first centimetres of E4 (each a new frame, no cache)."""
+    import cv2
+    from pydrake.math import RigidTransform
+    from pydrake.systems.framework import DiagramBuilder
+
+    from cdpr_drake.camera import CameraConfig, add_rendered_camera
+    from cdpr_drake.feature_extraction import (
+        detect_tag_corners,
+        make_detector,
+        tag_pose_from_corners,
+    )
+
+    config = CameraConfig(mode="rendered")
+    builder = DiagramBuilder()
+    add_rendered_camera(builder, None, config)
+    pose = builder.GetSubsystemByName("platform_pose_to_geometry")
+    sensor = builder.GetSubsystemByName("camera_sensor")
+    builder.ExportInput(pose.X_WP_input, "X_WP")
+    builder.ExportOutput(sensor.color_image_output_port(), "rgb")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    X0 = initial_pose()
+    detector = make_detector()
+    render, detect, found = [], [], 0
+    for k in range(frames + 1):
+        X = RigidTransform(X0.rotation(), X0.translation() + [0.0005 * k, 0, 0])
+        diagram.get_input_port(0).FixValue(context, X)
+        start = time.perf_counter()
+        image = diagram.get_output_port(0).Eval(context)
+        t_render = time.perf_counter() - start
+        start = time.perf_counter()
+        gray = cv2.cvtColor(image.data, cv2.COLOR_RGBA2GRAY)
+        corners = detect_tag_corners(detector, gray, config.tag_id)
+        if corners is not None and k > 0:
+            found += (
+                tag_pose_from_corners(corners, config.K(), config.tag_size_m)
+                is not None
+            )
+        t_detect = time.perf_counter() - start
+        if k > 0:  # the first frame builds the VTK pipeline
+            render.append(t_render)
+            detect.append(t_detect)
+    render_ms = float(1e3 * np.median(render))
+    detect_ms = float(1e3 * np.median(detect))
+    return {
+        "render_ms": render_ms,
+        "detect_pnp_ms": detect_ms,
+        "camera_frame_ms": render_ms + detect_ms,
+        "frames": frames,
+        "frames_with_pose": int(found),
+    }
+
+
 def _verdict(name, value) -> str:
     op, bound = TARGETS[name]
     if value is None:
@@ -434,6 +492,15 @@ def run_benchmarks(repeat: int = 3, full: bool = False, stream=print) -> dict:
         f"recording: loop {rd['loop_wall_s']:.2f} s, {rd['rtf']:.2f}x real time "
         f"(8 s would take about {E4_DURATION_S / rd['rtf']:.1f} s at that rate): "
         + _verdict("e4_rendered_rtf", rd["rtf"])
+    )
+
+    r["camera_frame"] = cf = camera_frame_costs()
+    r["camera_frame_ms"] = cf["camera_frame_ms"]
+    stream(
+        f"rendered camera, per frame (median of {cf['frames']}): render "
+        f"{cf['render_ms']:.1f} ms, detection + PnP {cf['detect_pnp_ms']:.1f} ms, "
+        f"together {cf['camera_frame_ms']:.1f} ms: "
+        + _verdict("camera_frame_ms", cf["camera_frame_ms"])
     )
 
     t = process_time(["reproduce", "--out", "{tmp}/reproduce"])
