@@ -505,6 +505,46 @@ def _pose_config(X: RigidTransform):
     return PoseConfig(xyz=xyz.tolist(), rxyz_deg=rxyz.tolist())
 
 
+class FailureChecks:
+    """The failures every closed-loop run watches for, shared by the E-type
+    runs and the tracking runs: a state that is not finite, a platform faster
+    than `max_speed` (unstable), a tension above `max_tension`, and the target
+    out of sight for longer than `lost_timeout`. `check` returns the one
+    sentence for meta.json, or None."""
+
+    def __init__(self, max_speed: float, max_tension: float, lost_timeout: float):
+        self.max_speed = max_speed
+        self.max_tension = max_tension
+        self.lost_timeout = lost_timeout
+        self.lost_since = None
+
+    def check(self, t: float, x, tau, visible: bool) -> str | None:
+        if not np.all(np.isfinite(x)):
+            return "the platform state is not finite"
+        speed = float(np.linalg.norm(x[10:13]))
+        if speed > self.max_speed:
+            return (
+                f"the platform is unstable: it moved at {speed:.2f} m/s at t = "
+                f"{t:.2f} s, above end.max_speed_m_per_s = {self.max_speed:g}"
+            )
+        if np.max(tau) > self.max_tension:
+            i = int(np.argmax(tau))
+            return (
+                f"tension limit: C{i + 1} reached {tau[i]:.1f} N at t = {t:.2f} s, "
+                f"above the cable's limit of {self.max_tension:g} N"
+            )
+        if visible:
+            self.lost_since = None
+            return None
+        self.lost_since = t if self.lost_since is None else self.lost_since
+        if t - self.lost_since > self.lost_timeout:
+            return (
+                f"target out of view: the tag was out of sight for more than "
+                f"{self.lost_timeout:g} s (since t = {self.lost_since:.2f} s)"
+            )
+        return None
+
+
 class _Ending:
     """The Simulator monitor that ends a run: converged, or failed. Checks
     once per control period (it is called after every integrator step)."""
@@ -514,12 +554,15 @@ class _Ending:
         self.h = handles
         self.diagram = diagram
         self.next_check = 0.0
-        self.lost_since = None
+        self.checks = FailureChecks(
+            scenario.end.max_speed_m_per_s,
+            handles.models.true_robot.max_tension,
+            scenario.end.target_lost_timeout_s,
+        )
         self.converged_since = None
         self.converged_at = None
         self.failure = None
         self.stopped_converged = False
-        self.max_tension = handles.models.true_robot.max_tension
 
     def __call__(self, root_context):
         t = root_context.get_time()
@@ -529,33 +572,12 @@ class _Ending:
         h, end = self.h, self.scenario.end
         plant_context = h.plant.GetMyContextFromRoot(root_context)
         x = plant_context.get_continuous_state_vector().CopyToVector()
-        if not np.all(np.isfinite(x)):
-            return self._fail("the platform state is not finite")
-        speed = float(np.linalg.norm(x[10:13]))
-        if speed > end.max_speed_m_per_s:
-            return self._fail(
-                f"the platform is unstable: it moved at {speed:.2f} m/s at t = "
-                f"{t:.2f} s, above end.max_speed_m_per_s = {end.max_speed_m_per_s:g}"
-            )
         tau = h.plant.tension_output.Eval(plant_context)
-        if np.max(tau) > self.max_tension:
-            i = int(np.argmax(tau))
-            return self._fail(
-                f"the tension of C{i + 1} reached {tau[i]:.1f} N, above the "
-                f"cable's limit of {self.max_tension:g} N"
-            )
         fe_context = h.feature_extraction.GetMyContextFromRoot(root_context)
         visible = h.feature_extraction.visible_output.Eval(fe_context)[0] > 0.5
-        if not visible:
-            self.lost_since = t if self.lost_since is None else self.lost_since
-            if t - self.lost_since > end.target_lost_timeout_s:
-                return self._fail(
-                    f"the target was out of sight for more than "
-                    f"{end.target_lost_timeout_s:g} s (since t = "
-                    f"{self.lost_since:.2f} s)"
-                )
-        else:
-            self.lost_since = None
+        failure = self.checks.check(t, x, tau, visible)
+        if failure:
+            return self._fail(failure)
         e = h.feature_extraction.features_output.Eval(fe_context) - h.s_desired
         if visible and np.linalg.norm(e) < end.converged_tolerance:
             if self.converged_since is None:

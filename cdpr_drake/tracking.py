@@ -42,6 +42,7 @@ from cdpr_drake.camera import (
     tag_in_view,
 )
 from cdpr_drake.closed_loop import (
+    FailureChecks,
     StabilityMonitor,
     _pose_config,
     desired_features,
@@ -785,7 +786,6 @@ class _TrackingEnding:
         self.s, self.h, self.diagram, self.on_lap = scenario, h, diagram, on_lap
         self.next_check = 0.0
         self.next_stability = 0.0
-        self.lost_since = None
         self.unstable_since = None
         self.failure = None
         self.reached_laps = False
@@ -793,7 +793,11 @@ class _TrackingEnding:
         self.laps: list[dict] = []
         self.current = None
         self.pose_error_sum, self.samples = 0.0, 0
-        self.tau_limit = scenario.tension_limit_N or h.models.true_robot.max_tension
+        self.checks = FailureChecks(
+            scenario.end.max_speed_m_per_s,
+            scenario.tension_limit_N or h.models.true_robot.max_tension,
+            scenario.end.target_lost_timeout_s,
+        )
         self.tau_t = scenario.tca.tau_threshold_N
         self.f_px = scenario.camera.intrinsics.fx
         self.s_star = h.s_desired
@@ -806,7 +810,7 @@ class _TrackingEnding:
         if t < self.next_check:
             return EventStatus.DidNothing()
         self.next_check = t + self.s.control_period
-        h, end = self.h, self.s.end
+        h = self.h
         pc = self._context(h.plant, root)
         x = pc.get_continuous_state_vector().CopyToVector()
         tau = h.plant.tension_output.Eval(pc)
@@ -817,32 +821,11 @@ class _TrackingEnding:
                 h.winches.cable_length_output.Eval(self._context(h.winches, root)),
                 tau,
             )
-        if not np.all(np.isfinite(x)):
-            return self._fail("the platform state is not finite")
-        speed = float(np.linalg.norm(x[10:13]))
-        if speed > end.max_speed_m_per_s:
-            return self._fail(
-                f"the platform is unstable: it moved at {speed:.2f} m/s at "
-                f"t = {t:.2f} s"
-            )
-        if np.max(tau) > self.tau_limit:
-            i = int(np.argmax(tau))
-            return self._fail(
-                f"tension limit: C{i + 1} reached {tau[i]:.1f} N at t = {t:.2f} s, "
-                f"above {self.tau_limit:g} N"
-            )
         fc = self._context(h.feature_extraction, root)
         visible = h.feature_extraction.visible_output.Eval(fc)[0] > 0.5
-        if not visible:
-            self.lost_since = t if self.lost_since is None else self.lost_since
-            if t - self.lost_since > end.target_lost_timeout_s:
-                return self._fail(
-                    f"target out of view: the robot's tag left the field of view "
-                    f"for more than {end.target_lost_timeout_s:g} s (since t = "
-                    f"{self.lost_since:.2f} s)"
-                )
-        else:
-            self.lost_since = None
+        failure = self.checks.check(t, x, tau, visible)
+        if failure:
+            return self._fail(failure)
         # Statistics of this sample.
         X_WP = h.plant.X_WP_output.Eval(pc)
         X_hat = h.estimator.X_WP_hat_output.Eval(self._context(h.estimator, root))
