@@ -266,6 +266,26 @@ def convergence(t, e_norm, visible, tolerance: float, hold_s: float):
 # --- one run ------------------------------------------------------------------------
 
 
+# The fields of a run's metrics.json (issue 5's list, plus the peak tension).
+METRIC_FIELDS = frozenset(
+    {
+        "slack_recovery_time_s",
+        "peak_tension_N",
+        "peak_tension_cable",
+        "final_pose_error_m",
+        "final_pose_error_deg",
+        "image_path_max_deviation",
+        "final_feature_error",
+        "min_taut_cables",
+        "max_slack_cables",
+        "stable_fraction",
+        "unstable_intervals",
+        "converged",
+        "time_to_converge_s",
+    }
+)
+
+
 def compute_metrics(run_dir, stability=None) -> dict:
     """The metrics.json fields of a run directory (issue 5). `stability`, if
     given, is a precomputed (min_eig, n_taut) pair from stability_offline."""

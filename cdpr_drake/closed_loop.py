@@ -505,6 +505,21 @@ def _pose_config(X: RigidTransform):
     return PoseConfig(xyz=xyz.tolist(), rxyz_deg=rxyz.tolist())
 
 
+# The blocks of the paper's Fig. 4, by the names make_diagram gives them.
+FIG4_BLOCKS = (
+    "Camera",
+    "FeatureExtraction",
+    "VisualServoLaw",
+    "Adjoint",
+    "CableJacobian",
+    "PoseEstimator",
+    "TensionCorrection",
+    "Winches",
+    "CablePlant",
+    "TensionSensors",
+)
+
+
 class FailureChecks:
     """The failures every closed-loop run watches for, shared by the E-type
     runs and the tracking runs: a state that is not finite, a platform faster

@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 
+from cdpr_drake.closed_loop import FIG4_BLOCKS
 from cdpr_drake.runlog import RUN_SIGNALS, read_run
 
 
@@ -108,18 +109,7 @@ def test_diagram_names_the_blocks_of_fig4(tmp_path):
     r = _cli("diagram", "--out", str(out))
     assert r.returncode == 0, r.stderr
     dot = out.read_text()
-    for name in [
-        "Camera",
-        "FeatureExtraction",
-        "VisualServoLaw",
-        "Adjoint",
-        "CableJacobian",
-        "PoseEstimator",
-        "TensionCorrection",
-        "Winches",
-        "CablePlant",
-        "TensionSensors",
-    ]:
+    for name in FIG4_BLOCKS:
         assert name in dot, name
     if shutil.which("dot"):
         svg = tmp_path / "fig4.svg"

@@ -8,6 +8,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
 
 from cdpr_drake.closed_loop import (
+    FIG4_BLOCKS,
     StabilityMonitor,
     desired_features,
     make_diagram,
@@ -17,24 +18,11 @@ from cdpr_drake.features import features_from_pose
 from cdpr_drake.runlog import RUN_SIGNALS
 from cdpr_drake.scenario import load_scenario, make_models
 
-FIG4 = [
-    "Camera",
-    "FeatureExtraction",
-    "VisualServoLaw",
-    "Adjoint",
-    "CableJacobian",
-    "PoseEstimator",
-    "TensionCorrection",
-    "Winches",
-    "CablePlant",
-    "TensionSensors",
-]
-
 
 def test_diagram_has_the_blocks_of_fig4():
     diagram, _ = make_diagram(load_scenario("E4"))
     names = {s.get_name() for s in diagram.GetSystems()}
-    assert set(FIG4) <= names
+    assert set(FIG4_BLOCKS) <= names
 
 
 def test_desired_features_are_the_papers_image_point():

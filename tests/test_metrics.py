@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from analysis.metrics import (
+    METRIC_FIELDS,
     camera_mounts,
     compute_metrics,
     convergence,
@@ -29,21 +30,6 @@ from cdpr_drake.runlog import read_run
 from cdpr_drake.scenario import load_scenario, make_models
 
 T = 0.04
-FIELDS = {
-    "slack_recovery_time_s",
-    "peak_tension_N",
-    "peak_tension_cable",
-    "final_pose_error_m",
-    "final_pose_error_deg",
-    "image_path_max_deviation",
-    "final_feature_error",
-    "min_taut_cables",
-    "max_slack_cables",
-    "stable_fraction",
-    "unstable_intervals",
-    "converged",
-    "time_to_converge_s",
-}
 
 
 def test_recovery_time_is_when_tension_stays_above_threshold():
@@ -132,7 +118,7 @@ def _synthetic_run():
 def test_metrics_of_a_synthetic_run():
     meta, signals, stability = _synthetic_run()
     m = metrics_from_signals(meta, signals, stability)
-    assert set(m) == FIELDS
+    assert set(m) == METRIC_FIELDS
     assert m["slack_recovery_time_s"] == {"C1": pytest.approx(0.4), "C2": None}
     assert m["final_pose_error_m"] == pytest.approx(0.02)
     assert m["final_pose_error_deg"] == pytest.approx(0.0, abs=1e-6)
@@ -196,6 +182,6 @@ def test_depth_and_theta_u_from_the_feature_vector():
 def test_write_metrics(short_run):
     path = write_metrics(short_run)
     m = json.loads(path.read_text())
-    assert set(m) == FIELDS
+    assert set(m) == METRIC_FIELDS
     assert set(m["slack_recovery_time_s"]) == {"C1", "C2"}
     assert m == json.loads(json.dumps(compute_metrics(short_run)))

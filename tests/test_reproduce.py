@@ -10,26 +10,10 @@ import json
 
 import pytest
 
-from analysis.metrics import stability_offline
+from analysis.metrics import METRIC_FIELDS, stability_offline
 from analysis.reproduce import EXPERIMENTS, Evidence, evaluate
 from cdpr_drake.cli import main
 from cdpr_drake.runlog import read_run
-
-FIELDS = {
-    "slack_recovery_time_s",
-    "peak_tension_N",
-    "peak_tension_cable",
-    "final_pose_error_m",
-    "final_pose_error_deg",
-    "image_path_max_deviation",
-    "final_feature_error",
-    "min_taut_cables",
-    "max_slack_cables",
-    "stable_fraction",
-    "unstable_intervals",
-    "converged",
-    "time_to_converge_s",
-}
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +34,7 @@ def test_writes_runs_figures_summary_and_report(out, summary):
         assert meta["status"] == "ok"
         assert meta["scenario"]["camera"]["mode"] == "geometric"
         metrics = json.loads((out / name / "metrics.json").read_text())
-        assert set(metrics) == FIELDS
+        assert set(metrics) == METRIC_FIELDS
         assert metrics == summary[name]
     for fig in ("fig6_cables", "fig7_image_path", "fig8_pose_error", "fig9_stability"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 0
