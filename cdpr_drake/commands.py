@@ -153,6 +153,23 @@ def _positive(value, field):
         raise ConfigError(f"{field}: expected a positive finite number, got {value}")
 
 
+def _exit_status(outcome: dict) -> int:
+    """0 for an ok run, 1 for a failed one, 130/143 for SIGINT/SIGTERM."""
+    from cdpr_drake.runlog import EXIT_STATUS
+
+    if outcome["status"] == "interrupted":
+        return EXIT_STATUS[outcome.get("signal", "SIGINT")]
+    return 0 if outcome["status"] == "ok" else 1
+
+
+def _interrupted(e: KeyboardInterrupt) -> int:
+    """A Ctrl-C or SIGTERM that came before the simulation loop."""
+    from cdpr_drake.runlog import EXIT_STATUS, interrupt_signal
+
+    print(f"cdpr-drake: interrupted ({interrupt_signal(e)})", file=sys.stderr)
+    return EXIT_STATUS[interrupt_signal(e)]
+
+
 def plant_demo(args) -> int:
     from cdpr_drake.plant_demo import PlantDemoConfig, run
     from cdpr_drake.scenario import load_robot_checked
@@ -273,13 +290,10 @@ def run_experiment(args) -> int:
         meshcat = make_meshcat()
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}")
-    from cdpr_drake.runlog import EXIT_STATUS, interrupt_signal
-
     try:
         run_dir = run(scenario, out, meshcat=meshcat)
     except KeyboardInterrupt as e:  # before the simulation loop
-        print(f"cdpr-drake: interrupted ({interrupt_signal(e)})", file=sys.stderr)
-        return EXIT_STATUS[interrupt_signal(e)]
+        return _interrupted(e)
     meta = run_dir.meta
     rtf = meta.get("real_time_factor")
     print(
@@ -289,9 +303,7 @@ def run_experiment(args) -> int:
         + (f" at {rtf:.1f}x real time" if rtf else "")
         + f" -> {run_dir.path}"
     )
-    if meta["status"] == "interrupted":
-        return EXIT_STATUS[meta.get("signal", "SIGINT")]
-    return 0 if meta["status"] == "ok" else 1
+    return _exit_status(meta)
 
 
 def write_diagram(args) -> int:
@@ -407,7 +419,6 @@ def reproduce(args) -> int:
 
 
 def tracking(args) -> int:
-    from cdpr_drake.runlog import EXIT_STATUS, interrupt_signal
     from cdpr_drake.tracking import load_tracking_scenario, run_tracking
 
     _positive(args.duration, "--duration")
@@ -429,8 +440,7 @@ def tracking(args) -> int:
     try:
         metrics = run_tracking(scenario, out)
     except KeyboardInterrupt as e:  # before the simulation loop
-        print(f"cdpr-drake: interrupted ({interrupt_signal(e)})", file=sys.stderr)
-        return EXIT_STATUS[interrupt_signal(e)]
+        return _interrupted(e)
     if not args.no_plot:
         from analysis.tracking_report import plot_laps
 
@@ -443,6 +453,4 @@ def tracking(args) -> int:
         + (f", {wall:.2f} s wall a lap" if wall else "")
         + f" -> {out}"
     )
-    if metrics["status"] == "interrupted":
-        return EXIT_STATUS[metrics.get("signal", "SIGINT")]
-    return 0 if metrics["status"] == "ok" else 1
+    return _exit_status(metrics)
