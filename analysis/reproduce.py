@@ -275,45 +275,31 @@ FINDINGS = [
             max(ev.length_gap(e, "E2", TRANSFER_CABLES) for e in ("E4", "E6")) < 0.005
         ),
     ),
-    _finding(
-        "Fig. 6 (E3)",
-        "without TCA the slack moves from C1/C2 to C5/C6 by the end (E3)",
-        ("E3",),
-        lambda ev: (
-            "slack at end: "
-            + (", ".join(f"C{c}" for c in sorted(ev.slack_at_end("E3"))) or "none")
-        ),
-        lambda ev: (
-            ev.slack_at_end("E3") >= set(TRANSFER_CABLES)
-            and not ev.slack_at_end("E3") & set(SLACK_CABLES)
-        ),
+    *(
+        _finding(
+            f"Fig. 6 ({e})",
+            f"without TCA the slack moves from C1/C2 to C5/C6 by the end ({e})",
+            (e,),
+            lambda ev, e=e: (
+                "slack at end: "
+                + (", ".join(f"C{c}" for c in sorted(ev.slack_at_end(e))) or "none")
+            ),
+            lambda ev, e=e: (
+                ev.slack_at_end(e) >= set(TRANSFER_CABLES)
+                and not ev.slack_at_end(e) & set(SLACK_CABLES)
+            ),
+        )
+        for e in ("E3", "E5")
     ),
-    _finding(
-        "Fig. 6 (E5)",
-        "without TCA the slack moves from C1/C2 to C5/C6 by the end (E5)",
-        ("E5",),
-        lambda ev: (
-            "slack at end: "
-            + (", ".join(f"C{c}" for c in sorted(ev.slack_at_end("E5"))) or "none")
-        ),
-        lambda ev: (
-            ev.slack_at_end("E5") >= set(TRANSFER_CABLES)
-            and not ev.slack_at_end("E5") & set(SLACK_CABLES)
-        ),
-    ),
-    _finding(
-        "Fig. 6, 9 (E3)",
-        "at times 3 or 4 cables are below τ_t (E3)",
-        ("E3",),
-        lambda ev: f"max {ev.m('E3', 'max_slack_cables')} slack",
-        lambda ev: 3 <= ev.m("E3", "max_slack_cables") <= 4,
-    ),
-    _finding(
-        "Fig. 6, 9 (E5)",
-        "at times 3 or 4 cables are below τ_t (E5)",
-        ("E5",),
-        lambda ev: f"max {ev.m('E5', 'max_slack_cables')} slack",
-        lambda ev: 3 <= ev.m("E5", "max_slack_cables") <= 4,
+    *(
+        _finding(
+            f"Fig. 6, 9 ({e})",
+            f"at times 3 or 4 cables are below τ_t ({e})",
+            (e,),
+            lambda ev, e=e: f"max {ev.m(e, 'max_slack_cables')} slack",
+            lambda ev, e=e: 3 <= ev.m(e, "max_slack_cables") <= 4,
+        )
+        for e in ("E3", "E5")
     ),
     _finding(
         "Fig. 9b",
