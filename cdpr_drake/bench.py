@@ -180,31 +180,120 @@ def _direct_us(system, context, n=5000) -> float:
     return 1e6 * best
 
 
+class _IOOnly(DiscreteLeafSystem):
+    """The I/O of a Python-callback plant and nothing else: n continuous
+    states and an m-vector input; the derivative reads the state and the
+    input (as views) and writes a preallocated vector. No Python LeafSystem
+    that computes its derivative from its state and input can be cheaper."""
+
+    def __init__(self, n=13, m=8):
+        super().__init__()
+        self.DeclareContinuousState(n)
+        self.u = self.DeclareVectorInputPort("u", m)
+        self._xdot = np.zeros(n)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        context.get_continuous_state_vector().value()
+        self.u.EvalBasicVector(context).value()
+        derivatives.SetFromVector(self._xdot)
+
+
+@contextlib.contextmanager
+def _pure_python():
+    """Systems built inside use their Python core (CDPR_DRAKE_PURE_PYTHON)."""
+    from cdpr_drake.plant import PURE_PYTHON_ENV
+
+    old = os.environ.get(PURE_PYTHON_ENV)
+    os.environ[PURE_PYTHON_ENV] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ[PURE_PYTHON_ENV]
+        else:
+            os.environ[PURE_PYTHON_ENV] = old
+
+
+def _both_ways(system, setup, repeat) -> tuple[float, float]:
+    """(µs in a Simulator, best of repeat; µs by direct calls)."""
+    in_simulator = min(_in_simulator_us(system, setup) for _ in range(repeat))
+    context = system.CreateDefaultContext()
+    setup(context)
+    return in_simulator, _direct_us(system, context)
+
+
 def floor(repeat: int = 3) -> dict:
     """The plant's derivative against an empty LeafSystem's, inside a
-    Simulator (the target's figure) and by direct calls (for reference)."""
+    Simulator (the target's figure) and by direct calls (for reference);
+    with the core the plant uses (compiled or python), the Python core's
+    figures, and the I/O-only reference (_IOOnly), the lower bound of any
+    Python-callback plant. The winches likewise, on the demo's lengths and
+    a constant command."""
+    from cdpr_drake.winches import Winches
+
     robot = load_robot()
-    plant = CablePlant(robot)
+    m = robot.num_cables
     lengths = scripted_length_profile(robot).l[0]
 
-    def setup_plant(context):
-        plant.set_state(context, initial_pose())
-        plant.cable_length_input.FixValue(context, lengths)
+    def plant_setup(plant):
+        def setup(context):
+            plant.set_state(context, initial_pose())
+            plant.cable_length_input.FixValue(context, lengths)
 
+        return setup
+
+    def winch_setup(winches):
+        def setup(context):
+            winches.set_lengths(context, lengths)
+            winches.cable_velocity_command_input.FixValue(context, np.full(m, 0.01))
+
+        return setup
+
+    plant = CablePlant(robot)
+    winches = Winches.from_robot(robot)
+    with _pure_python():
+        py_plant = CablePlant(robot)
+        py_winches = Winches.from_robot(robot)
+    n_winch = winches.num_continuous_states()
     empty = _EmptyContinuous()
-    plant_us = min(_in_simulator_us(plant, setup_plant) for _ in range(repeat))
-    empty_us = min(_in_simulator_us(empty, lambda c: None) for _ in range(repeat))
-    context = plant.CreateDefaultContext()
-    setup_plant(context)
-    direct_plant = _direct_us(plant, context)
-    direct_empty = _direct_us(empty, empty.CreateDefaultContext())
+    io_only = _IOOnly(13, m)
+    io_winch = _IOOnly(n_winch, m)
+
+    def fix_u(system):
+        return lambda context: system.u.FixValue(context, np.zeros(m))
+
+    plant_us, direct_plant = _both_ways(plant, plant_setup(plant), repeat)
+    py_us, py_direct = _both_ways(py_plant, plant_setup(py_plant), repeat)
+    winch_us, winch_direct = _both_ways(winches, winch_setup(winches), repeat)
+    py_winch_us, py_winch_direct = _both_ways(
+        py_winches, winch_setup(py_winches), repeat
+    )
+    empty_us, direct_empty = _both_ways(empty, lambda c: None, repeat)
+    io_us, io_direct = _both_ways(io_only, fix_u(io_only), repeat)
+    io_winch_us, io_winch_direct = _both_ways(io_winch, fix_u(io_winch), repeat)
     return {
+        "plant_core": plant.core,
         "plant_in_simulator_us": plant_us,
         "empty_in_simulator_us": empty_us,
         "floor_ratio": plant_us / empty_us,
         "plant_direct_us": direct_plant,
         "empty_direct_us": direct_empty,
         "direct_ratio": direct_plant / direct_empty,
+        "io_only_inputs": m,
+        "io_only_in_simulator_us": io_us,
+        "io_only_ratio": io_us / empty_us,
+        "io_only_direct_us": io_direct,
+        "plant_over_io_only": plant_us / io_us,
+        "python_plant_in_simulator_us": py_us,
+        "python_plant_direct_us": py_direct,
+        "winches_core": winches.core,
+        "winches_states": n_winch,
+        "winches_in_simulator_us": winch_us,
+        "winches_direct_us": winch_direct,
+        "python_winches_in_simulator_us": py_winch_us,
+        "python_winches_direct_us": py_winch_direct,
+        "winches_io_only_in_simulator_us": io_winch_us,
+        "winches_io_only_direct_us": io_winch_direct,
     }
 
 
@@ -536,6 +625,28 @@ def run_benchmarks(repeat: int = 3, full: bool = False, stream=print) -> dict:
     stream(
         f"  (direct calls: plant {f['plant_direct_us']:.1f} us, empty "
         f"{f['empty_direct_us']:.2f} us, ratio {f['direct_ratio']:.1f})"
+    )
+    stream(
+        f"  plant core: {f['plant_core']}; the Python core "
+        f"{f['python_plant_in_simulator_us']:.1f} us "
+        f"(direct {f['python_plant_direct_us']:.1f} us)"
+    )
+    stream(
+        f"  I/O only (a Python LeafSystem with 13 states and an input of "
+        f"{f['io_only_inputs']} that reads both and writes a preallocated "
+        f"derivative, the lower "
+        f"bound of any Python-callback plant): {f['io_only_in_simulator_us']:.2f} "
+        f"us, ratio {f['io_only_ratio']:.1f} to the empty system; the plant is "
+        f"{f['plant_over_io_only']:.2f}x it (direct {f['io_only_direct_us']:.2f} us)"
+    )
+    stream(
+        f"winches ({f['winches_states']} states), per derivative evaluation inside "
+        f"the same Simulator: {f['winches_core']} core "
+        f"{f['winches_in_simulator_us']:.1f} us, Python core "
+        f"{f['python_winches_in_simulator_us']:.1f} us, I/O only "
+        f"{f['winches_io_only_in_simulator_us']:.2f} us (direct: "
+        f"{f['winches_direct_us']:.1f}, {f['python_winches_direct_us']:.1f}, "
+        f"{f['winches_io_only_direct_us']:.2f} us)"
     )
     r["mujoco"] = mj = mujoco_peer(repeat)
     r["mujoco_ratio"] = mj.get("mujoco_ratio")

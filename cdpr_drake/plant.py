@@ -11,12 +11,24 @@ gravity and the cable forces.
 
 Why a LeafSystem of its own rather than MultibodyPlant: the only force element
 is the cable, which has to be a Python callback either way, and one body needs
-none of MultibodyPlant's machinery. The derivative is written in scalar Python
-on purpose: for 3-vectors, numpy's per-call overhead (a few µs each, dozens of
-calls per evaluation) costs several times the arithmetic itself.
+none of MultibodyPlant's machinery.
+
+The derivative is computed twice over (issue 6, speed). `_dynamics` below is
+the readable reference, in scalar Python on purpose: for 3-vectors, numpy's
+per-call overhead (a few µs each, dozens of calls per evaluation) costs
+several times the arithmetic itself. When the C extension
+`cdpr_drake._cable_core` was built at install time (it needs a C compiler and
+Python's headers), the same formulas run there instead: about 35 → 7 µs per
+evaluation in a Simulator, within about 1 µs of a Python system that does
+nothing but the same I/O (`cdpr-drake bench`, floor). Without it, or with
+the environment variable CDPR_DRAKE_PURE_PYTHON=1 when the system is built,
+the plant runs `_dynamics`; `CablePlant.core` says which.
 """
 
+import array
+import importlib
 import math
+import os
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
@@ -28,6 +40,45 @@ from cdpr_drake.kinematics import GRAVITY_W
 from cdpr_drake.robot import Robot
 
 NUM_STATES = 13  # [quat_WP (w x y z), p_WP, w_WP_W, v_WP_W]
+
+PURE_PYTHON_ENV = "CDPR_DRAKE_PURE_PYTHON"
+CORE_VERSION = 1  # the _cable_core.VERSION this code is written for
+PARAMS_HEADER = 26  # robot constants before the cables in pack_robot
+
+
+def compiled_core():
+    """The compiled module cdpr_drake._cable_core, or None when it was not
+    built (no C compiler at install time), is a stale build of another
+    version, or CDPR_DRAKE_PURE_PYTHON is set (to anything but "" or "0")."""
+    if os.environ.get(PURE_PYTHON_ENV, "") not in ("", "0"):
+        return None
+    try:
+        _cable_core = importlib.import_module("cdpr_drake._cable_core")
+    except ImportError:
+        return None
+    if getattr(_cable_core, "VERSION", None) != CORE_VERSION:
+        return None
+    return _cable_core
+
+
+def pack_robot(robot: Robot, gravity_W=GRAVITY_W) -> np.ndarray:
+    """The robot's constants as one float64 array, in the layout that
+    _cable_core.plant reads: [m, mass, p_PScm (3), I_Scm_P (9, row-major),
+    its inverse (9), gravity (3)], then per cable [A_i (3), B_i (3), EA_i,
+    c_i]. Packed once so that each call passes one buffer (issue 6)."""
+    cables = np.column_stack([robot.p_WA, robot.p_PB, robot.EA, robot.damping])
+    params = np.concatenate(
+        [
+            [robot.num_cables, robot.mass],
+            robot.p_PScm,
+            np.asarray(robot.I_Scm_P).ravel(),
+            np.linalg.inv(robot.I_Scm_P).ravel(),
+            np.asarray(gravity_W, dtype=float),
+            cables.ravel(),
+        ]
+    )
+    assert params.size == PARAMS_HEADER + 8 * robot.num_cables
+    return np.ascontiguousarray(params, dtype=float)
 
 
 class CablePlant(LeafSystem):
@@ -44,6 +95,10 @@ class CablePlant(LeafSystem):
         V_WP_W (6): the true twist [ω; v] of P (origin) in W.
         tension (m): the true cable tensions, N.
         state (13): the state vector.
+
+    `core` is "compiled" when the derivative and the tensions are computed by
+    cdpr_drake._cable_core, "python" when by `_dynamics` (see the module
+    docstring); both give the same numbers to rounding.
     """
 
     def __init__(self, robot: Robot, gravity_W=GRAVITY_W):
@@ -67,6 +122,20 @@ class CablePlant(LeafSystem):
         self._I = robot.I_Scm_P.tolist()
         self._Iinv = np.linalg.inv(robot.I_Scm_P).tolist()
         self._g = self.gravity_W.tolist()
+        # The compiled core: the constants packed once, and the outputs
+        # preallocated, so that a call creates no Python object (issue 6).
+        # The buffers belong to the system, not to a context: one CablePlant
+        # is not to be evaluated from two threads at once (every run here
+        # builds its own diagram).
+        core = compiled_core()
+        self.core = "python" if core is None else "compiled"
+        self._core_plant = None if core is None else core.plant
+        # array.array rather than numpy: its buffer is cheaper to request
+        # (about 0.15 µs a call with numpy 2). The outputs stay numpy arrays,
+        # which SetFromVector takes three times faster than an array.array.
+        self._params = array.array("d", pack_robot(robot, self.gravity_W))
+        self._xdot = np.zeros(NUM_STATES)
+        self._tension = np.zeros(m)
 
         x0 = np.zeros(NUM_STATES)
         x0[0] = 1.0  # identity quaternion, at rest at the origin. All 13 are declared
@@ -96,9 +165,22 @@ class CablePlant(LeafSystem):
 
     def cable_tensions(self, x, l):
         """Tensions (list of m floats) for state x and unstretched lengths l."""
-        return self._dynamics(x, l, want_derivatives=False)
+        if self._core_plant is None:
+            return self._dynamics(x, l, want_derivatives=False)
+        tension = np.empty(self._m)
+        self._core_plant(
+            self._params,
+            np.ascontiguousarray(x, dtype=float),
+            np.ascontiguousarray(l, dtype=float),
+            None,
+            tension,
+        )
+        return tension.tolist()
 
     def _dynamics(self, x, l, want_derivatives=True):
+        """The reference derivative (list of 13) of state x at lengths l, or
+        with want_derivatives=False the tensions (list of m). _cable_core.c
+        computes the same, formula for formula."""
         qw, qx, qy, qz, px, py, pz, wx, wy, wz, vx, vy, vz = x
         n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         qw, qx, qy, qz = qw * n, qx * n, qy * n, qz * n
@@ -207,10 +289,21 @@ class CablePlant(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         # value() and EvalBasicVector() are views: the cheapest way from the
-        # context to Python floats (CopyToVector and Eval copy first).
-        x = context.get_continuous_state_vector().value().tolist()
-        l = self.cable_length_input.EvalBasicVector(context).value().tolist()
-        derivatives.SetFromVector(np.array(self._dynamics(x, l)))
+        # context to Python floats (CopyToVector and Eval copy first). The
+        # views are taken anew at each call: the storage behind them belongs
+        # to the context and may move.
+        x = context.get_continuous_state_vector().value()
+        l = self.cable_length_input.EvalBasicVector(context).value()
+        core = self._core_plant
+        if core is not None:
+            # The core reads the views in place and writes the preallocated
+            # _xdot; SetFromVector copies it into Drake's storage, which is
+            # cheaper than fetching a writable view of it (about 0.5 against
+            # 1.4 µs with Drake 1.58's bindings).
+            core(self._params, x, l, self._xdot, None)
+            derivatives.SetFromVector(self._xdot)
+            return
+        derivatives.SetFromVector(np.array(self._dynamics(x.tolist(), l.tolist())))
 
     def _calc_X_WP(self, context, value):
         x = context.get_continuous_state_vector().CopyToVector()
@@ -221,9 +314,16 @@ class CablePlant(LeafSystem):
         output.SetFromVector(x[7:13])
 
     def _calc_tension(self, context, output: BasicVector):
-        x = context.get_continuous_state_vector().CopyToVector().tolist()
-        l = self.cable_length_input.Eval(context).tolist()
-        output.SetFromVector(np.array(self.cable_tensions(x, l)))
+        x = context.get_continuous_state_vector().value()
+        l = self.cable_length_input.EvalBasicVector(context).value()
+        core = self._core_plant
+        if core is not None:
+            core(self._params, x, l, None, self._tension)
+            output.SetFromVector(self._tension)
+            return
+        output.SetFromVector(
+            np.array(self._dynamics(x.tolist(), l.tolist(), want_derivatives=False))
+        )
 
     # --- energy, for tests and reports --------------------------------------
 

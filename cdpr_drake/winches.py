@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from cdpr_drake.errors import ConfigError
+from cdpr_drake.plant import compiled_core
 from cdpr_drake.robot import Robot
 
 
@@ -42,6 +43,11 @@ class Winches(LeafSystem):
     be math.inf. initial_lengths (m,) is the default l (zeros if None; set real
     lengths with set_lengths or here before simulating, since the cable law
     divides by l); the default l̇ is 0.
+
+    `core` is "compiled" when the derivative is computed by
+    cdpr_drake._cable_core, "python" when by the scalar Python reference in
+    DoCalcTimeDerivatives (CDPR_DRAKE_PURE_PYTHON=1 at construction forces
+    it; see plant.py).
     """
 
     def __init__(
@@ -76,6 +82,13 @@ class Winches(LeafSystem):
             if initial_lengths is None
             else _lengths(initial_lengths, m, "initial_lengths")
         )
+
+        core = compiled_core()
+        self.core = "python" if core is None else "compiled"
+        self._core_winches = None if core is None else core.winches
+        # Preallocated: the compiled core writes here at each call (issue 6);
+        # like CablePlant's, it belongs to the system, not to a context.
+        self._xdot = np.zeros(2 * m if self._has_velocity_state else m)
 
         x0 = np.zeros(2 * m if self._has_velocity_state else m)
         x0[:m] = l0
@@ -137,9 +150,26 @@ class Winches(LeafSystem):
         context.SetContinuousState(x)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        # Scalar Python on lists, clamped with comparisons: this runs at every
-        # derivative evaluation, and np.clip (or min/max) on m numbers cost
-        # several times the rest (issue 6). A NaN command stays NaN.
+        core = self._core_winches
+        if core is not None:
+            # The same model in C, on views taken anew at each call (the
+            # context's storage may move), into the preallocated _xdot.
+            core(
+                self.cable_velocity_command_input.EvalBasicVector(context).value(),
+                context.get_continuous_state_vector().value()
+                if self._has_velocity_state
+                else None,
+                self._xdot,
+                self._v_max,
+                self._a_max,
+                self._T,
+            )
+            derivatives.SetFromVector(self._xdot)
+            return
+        # The reference, and the fallback. Scalar Python on lists, clamped
+        # with comparisons: this runs at every derivative evaluation, and
+        # np.clip (or min/max) on m numbers cost several times the rest
+        # (issue 6). A NaN command stays NaN.
         v_max, a_max, T = self._v_max, self._a_max, self._T
         command = self.cable_velocity_command_input.EvalBasicVector(context)
         u = [
