@@ -2,9 +2,9 @@
 
 - geometric: `GeometricCamera`, an ideal pinhole projection of the tag's four
   corners, with optional pixel noise; no rendering.
-- rendered: `add_rendered_camera`, a Drake `RgbdSensor` with `RenderEngineVtk`
-  (headless) on the platform, looking at a textured AprilTag 36h11 mesh lying
-  on the floor.
+- rendered: `add_rendered_camera`, a `RenderedCamera` on the platform that
+  renders, with Drake's RenderEngineGl (on a private Xvfb) or RenderEngineVtk
+  (headless EGL), a textured AprilTag 36h11 mesh lying on the floor.
 
 Frames: P the platform, C the camera (+Cz along the optical axis, +Cx right,
 +Cy down; OpenCV, ViSP and Drake's RgbdSensor agree), T the tag (see
@@ -21,30 +21,34 @@ Rxyz Euler angles, R = Rx(a) Ry(b) Rz(c) (cdpr_drake.kinematics).
 """
 
 import dataclasses
+import os
+import select
+import shutil
+import subprocess
+import warnings
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
-    Box,
     ClippingRange,
     ColorRenderCamera,
-    DepthRange,
-    DepthRenderCamera,
     FramePoseVector,
     GeometryFrame,
     GeometryInstance,
-    MakePhongIllustrationProperties,
+    MakeRenderEngineGl,
     MakeRenderEngineVtk,
     Mesh,
     PerceptionProperties,
+    QueryObject,
     RenderCameraCore,
+    RenderEngineGlParams,
     RenderEngineVtkParams,
     Rgba,
     SceneGraph,
 )
 from pydrake.math import RigidTransform
 from pydrake.systems.primitives import ZeroOrderHold
-from pydrake.systems.sensors import CameraInfo, ImageRgba8U, RgbdSensor
+from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
 from cdpr_drake.errors import ConfigError
 from cdpr_drake.kinematics import pose_from_xyz_rxyz_deg
@@ -93,7 +97,13 @@ class CameraConfig:
     the paper's X_WP*, so that the servo ends at X_WP* (where the paper's
     cable-slack transfer happens).
 
-    mode: "geometric" (projected corners) or "rendered" (RenderEngineVtk).
+    mode: "geometric" (projected corners) or "rendered" (an image).
+    renderer: the rendered mode's engine: "gl" (RenderEngineGl, about 2.5 ms
+      a frame here; needs Xvfb, started on demand, or an X display), "vtk"
+      (RenderEngineVtk, headless, 25-45 ms a frame here: most of it is its
+      always-on FXAA pass, a full-screen shader at ~80 ns a pixel in Mesa's
+      software rasteriser), or "auto": gl when it can have a display, else
+      vtk with a warning.
     period_s: the camera's frame period (25 Hz in the paper).
     pixel_noise_std_px: std of the Gaussian noise added to each corner
       coordinate in geometric mode; seed makes it reproducible.
@@ -127,11 +137,17 @@ class CameraConfig:
     tag_size_m: float = 0.08
     pixel_noise_std_px: float = 0.0
     seed: int = 0
+    renderer: str = "auto"
 
     def validate(self) -> None:
         if self.mode not in ("geometric", "rendered"):
             raise ConfigError(
                 f"camera.mode: expected 'geometric' or 'rendered', got {self.mode!r}"
+            )
+        if self.renderer not in ("auto", "gl", "vtk"):
+            raise ConfigError(
+                "camera.renderer: expected 'auto', 'gl' or 'vtk', got "
+                f"{self.renderer!r}"
             )
         if not self.period_s > 0:
             raise ConfigError(f"camera.period_s: must be > 0, got {self.period_s}")
@@ -297,8 +313,179 @@ class PlatformPoseToGeometry(DiscreteLeafSystem):
         poses.set_value(self._frame_id, self.X_WP_input.Eval(context))
 
 
-RENDERER_NAME = "cdpr_vtk"
-VTK_PRINCIPAL_POINT_SHIFT_PX = 0.5
+RENDERER_NAME = "cdpr_camera"
+# Both of Drake's engines draw the principal point half a pixel up and left
+# of CameraInfo's documented pixel-centre convention (measured here: ArUco
+# corners of rendered tags were off by (−0.5, −0.5) px on every pose, with
+# RenderEngineVtk and with RenderEngineGl alike); the shift makes the
+# rendered images follow OpenCV's convention.
+PRINCIPAL_POINT_SHIFT_PX = 0.5
+# The background: what the camera sees around the tag (the floor), drawn as
+# the clear colour rather than as a floor box: a full-screen floor quad is
+# most of RenderEngineGl's per-pixel cost (15-19 ms a frame here, 2.5 ms
+# without). 0.42 is the grey the lit floor box had in VTK's images.
+BACKGROUND_GREY = 0.42
+
+# The X display RenderEngineGl uses, decided once per process (Drake opens
+# it once and never closes it): None before the first try, "" if there is
+# none.
+_gl_display: str | None = None
+# The renderer kind this process uses ("gl" or "vtk"), once it has one.
+_kind_in_use: str | None = None
+# The Xvfb this process started, if any (a subprocess.Popen).
+_xvfb = None
+
+
+def _start_xvfb() -> str:
+    """Starts a private Xvfb and returns its display (":N"), or "".
+
+    Xvfb picks a free display number (-displayfd) and, with -terminate,
+    exits by itself when its last client, this process, goes: it is never
+    killed from here, because Drake keeps its X connection until exit. Its
+    own session keeps a Ctrl-C at the terminal from killing it before the
+    run has saved its outputs."""
+    exe = shutil.which("Xvfb")
+    if exe is None:
+        return ""
+    r, w = os.pipe()
+    try:
+        proc = subprocess.Popen(
+            [exe, "-displayfd", str(w), "-screen", "0", "64x64x24"]
+            + ["-nolisten", "tcp", "-terminate"],
+            pass_fds=(w,),
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+    except OSError:
+        os.close(r)
+        return ""
+    finally:
+        os.close(w)
+    with os.fdopen(r, "rb") as f:
+        ready, _, _ = select.select([f], [], [], 10.0)
+        line = f.readline().strip() if ready else b""
+    if not line.isdigit():
+        proc.kill()
+        proc.wait()
+        return ""
+    global _xvfb
+    _xvfb = proc
+    return f":{int(line)}"
+
+
+def _make_gl_engine():
+    """RenderEngineGl, on a private Xvfb if Xvfb is installed, else on
+    $DISPLAY; None if neither gives a working OpenGL context."""
+    global _gl_display
+    if _gl_display is None:
+        _gl_display = _start_xvfb() or os.environ.get("DISPLAY", "")
+    if not _gl_display:
+        return None
+    params = RenderEngineGlParams()
+    params.default_clear_color = Rgba(*(3 * [BACKGROUND_GREY]), 1.0)
+    # Drake reads DISPLAY when it opens the display, on the first engine;
+    # the environment is restored so that child processes do not see it.
+    before = os.environ.get("DISPLAY")
+    os.environ["DISPLAY"] = _gl_display
+    try:
+        return MakeRenderEngineGl(params)
+    except RuntimeError:
+        _gl_display = ""  # Drake's display is opened once: do not retry
+        if _xvfb is not None:
+            _xvfb.kill()  # no engine will use it (and it may have no client)
+        return None
+    finally:
+        if before is None:
+            del os.environ["DISPLAY"]
+        else:
+            os.environ["DISPLAY"] = before
+
+
+def make_render_engine(renderer: str = "auto"):
+    """(engine, "gl" or "vtk") for camera.renderer: "gl" RenderEngineGl
+    (raises ConfigError if it has no display), "vtk" RenderEngineVtk
+    (headless, EGL), "auto" GL when it can have a display, else VTK with a
+    warning.
+
+    A process keeps the kind of its first engine ("auto" follows it, the
+    other kind raises ConfigError): a GLX (GL) and an EGL (VTK) context
+    cannot take turns on one thread (seen here: VTK's eglMakeCurrent fails
+    after a GL render, and GL's glXMakeCurrent after a VTK one kills the
+    process with an X BadAccess error)."""
+    global _kind_in_use
+    kind = renderer if renderer != "auto" else _kind_in_use
+    if _kind_in_use is not None and kind != _kind_in_use:
+        raise ConfigError(
+            f"camera.renderer: {renderer!r}, but this process already renders "
+            f"with {_kind_in_use!r}; GL and VTK cannot share a process"
+        )
+    if kind != "vtk":
+        engine = _make_gl_engine()
+        if engine is not None:
+            _kind_in_use = "gl"
+            return engine, "gl"
+        if kind == "gl":
+            raise ConfigError(
+                "camera.renderer: RenderEngineGl needs an X display; install "
+                "Xvfb (apt-get install xvfb) or set camera.renderer=vtk"
+            )
+        warnings.warn(
+            "rendered camera: no Xvfb and no working X display for RenderEngineGl; "
+            "using RenderEngineVtk, about ten times slower a frame (apt-get "
+            "install xvfb)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    _kind_in_use = "vtk"
+    params = RenderEngineVtkParams()
+    params.default_clear_color = 3 * [BACKGROUND_GREY]
+    return MakeRenderEngineVtk(params), "vtk"
+
+
+class RenderedCamera(DiscreteLeafSystem):
+    """The colour camera: renders the scene from X_PC on the platform frame
+    into an `intrinsics`-sized image, as RgbdSensor's colour port does (no
+    depth or label image), and counts its renders (`num_renders`), which
+    the tests hold to one a camera frame.
+
+    Input ports: query_object (abstract QueryObject, SceneGraph's).
+    Output ports: color_image (abstract ImageRgba8U), computed when
+      evaluated and cached until the poses change.
+    """
+
+    def __init__(self, frame_id, X_PC, intrinsics: IntrinsicsConfig, renderer_name):
+        super().__init__()
+        self._frame_id = frame_id
+        self._X_PC = X_PC
+        k = intrinsics
+        self._size = (k.width, k.height)
+        shift = PRINCIPAL_POINT_SHIFT_PX
+        info = CameraInfo(k.width, k.height, k.fx, k.fy, k.cx + shift, k.cy + shift)
+        core = RenderCameraCore(
+            renderer_name, info, ClippingRange(0.01, 10.0), RigidTransform()
+        )
+        self._camera = ColorRenderCamera(core, False)
+        self.num_renders = 0
+        self.query_object_input = self.DeclareAbstractInputPort(
+            "query_object", AbstractValue.Make(QueryObject())
+        )
+        self.color_image_output = self.DeclareAbstractOutputPort(
+            "color_image",
+            lambda: AbstractValue.Make(ImageRgba8U(*self._size)),
+            self._calc,
+        )
+
+    def color_image_output_port(self):
+        """The colour image port (RgbdSensor's name for it)."""
+        return self.color_image_output
+
+    def _calc(self, context, output):
+        query = self.query_object_input.Eval(context)
+        image = query.RenderColorImage(self._camera, self._frame_id, self._X_PC)
+        self.num_renders += 1
+        output.get_mutable_value().mutable_data[:] = image.data
 
 
 def add_rendered_camera(
@@ -308,30 +495,30 @@ def add_rendered_camera(
     port (ImageRgba8U, `config.intrinsics` size).
 
     Adds, each with a name: a SceneGraph ("scene_graph", unless one is given)
-    with a headless RenderEngineVtk; a "platform_pose_to_geometry" system
-    that places a "platform" frame at X_WP (connected to X_WP_output_port,
-    if given; otherwise its X_WP input is left for the caller to connect or
-    export); the tag mesh anchored at X_WT, face up, and a grey floor just
-    below it; an RgbdSensor ("camera_sensor") at X_PC on the platform frame;
-    and a ZeroOrderHold ("camera_frame_hold") of its colour image at the
-    camera period.
+    with the renderer of `config.renderer` (make_render_engine); a
+    "platform_pose_to_geometry" system that places a "platform" frame at
+    X_WP (connected to X_WP_output_port, if given; otherwise its X_WP input
+    is left for the caller to connect or export); the tag mesh anchored at
+    X_WT, face up, on the renderer's grey background (the floor); a
+    RenderedCamera ("camera_sensor") at X_PC on the platform frame; and a
+    ZeroOrderHold ("camera_frame_hold") of its image at the camera period.
 
-    Rendering happens only at the camera rate: the sensor renders on demand
+    The render scene is the tag alone: nothing else is in the camera's view
+    (the robot's frame and cables are drawn by the visualizer, not here).
+
+    Rendering happens only at the camera rate: the camera renders on demand
     and only the hold's periodic update pulls its image, so a frame is
     exposed at t = k · period and held. The hold's update is an unrestricted
     one, applied before the discrete updates of the same time, so a
     FeatureExtraction at the same rate processes the frame of the same tick
     (as with GeometricCamera).
-    Only the colour image is held (the depth and label images are never
-    rendered unless someone evaluates those sensor ports).
     """
     config.validate()
     if scene_graph is None:
         scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
     if not scene_graph.HasRenderer(RENDERER_NAME):
-        scene_graph.AddRenderer(
-            RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams())
-        )
+        engine, _ = make_render_engine(config.renderer)
+        scene_graph.AddRenderer(RENDERER_NAME, engine)
     source_id = scene_graph.RegisterSource("camera_platform")
     frame_id = scene_graph.RegisterFrame(source_id, GeometryFrame("platform"))
 
@@ -344,17 +531,6 @@ def add_rendered_camera(
     )
     tag.set_perception_properties(PerceptionProperties())
     scene_graph.RegisterAnchoredGeometry(source_id, tag)
-    # The floor, 1 mm under the tag so that the two never z-fight.
-    floor = GeometryInstance(
-        RigidTransform([0.0, 0.0, -0.001 - 0.005]), Box(3.0, 3.0, 0.01), "floor"
-    )
-    props = PerceptionProperties()
-    props.AddProperty("phong", "diffuse", Rgba(0.45, 0.45, 0.45, 1.0))
-    floor.set_perception_properties(props)
-    floor.set_illustration_properties(
-        MakePhongIllustrationProperties([0.45, 0.45, 0.45, 1.0])
-    )
-    scene_graph.RegisterAnchoredGeometry(source_id, floor)
 
     to_geometry = builder.AddNamedSystem(
         "platform_pose_to_geometry", PlatformPoseToGeometry(frame_id)
@@ -365,37 +541,16 @@ def add_rendered_camera(
     if X_WP_output_port is not None:
         builder.Connect(X_WP_output_port, to_geometry.X_WP_input)
 
-    k = config.intrinsics
-    # RenderEngineVtk draws the principal point half a pixel up and left of
-    # CameraInfo's documented pixel-centre convention (measured here: ArUco
-    # corners of rendered tags were off by (−0.5, −0.5) px on every pose);
-    # the shift makes the rendered images follow OpenCV's convention.
-    info = CameraInfo(
-        k.width,
-        k.height,
-        k.fx,
-        k.fy,
-        k.cx + VTK_PRINCIPAL_POINT_SHIFT_PX,
-        k.cy + VTK_PRINCIPAL_POINT_SHIFT_PX,
-    )
-    core = RenderCameraCore(
-        RENDERER_NAME,
-        info,
-        ClippingRange(0.01, 10.0),
-        RigidTransform(),
-    )
     sensor = builder.AddNamedSystem(
         "camera_sensor",
-        RgbdSensor(
+        RenderedCamera(
             frame_id,
             config.X_PC_transform(),
-            ColorRenderCamera(core, False),
-            DepthRenderCamera(core, DepthRange(0.011, 9.99)),
+            config.intrinsics,
+            RENDERER_NAME,
         ),
     )
-    builder.Connect(
-        scene_graph.get_query_output_port(), sensor.query_object_input_port()
-    )
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input)
     k = config.intrinsics
     hold = builder.AddNamedSystem(
         "camera_frame_hold",
@@ -403,7 +558,7 @@ def add_rendered_camera(
             config.period_s, AbstractValue.Make(ImageRgba8U(k.width, k.height))
         ),
     )
-    builder.Connect(sensor.color_image_output_port(), hold.get_input_port())
+    builder.Connect(sensor.color_image_output, hold.get_input_port())
     return hold.get_output_port()
 
 
@@ -413,7 +568,9 @@ __all__ = [
     "IntrinsicsConfig",
     "PlatformPoseToGeometry",
     "PoseConfig",
+    "RenderedCamera",
     "add_rendered_camera",
+    "make_render_engine",
     "project_tag_corners",
     "tag_in_view",
 ]

@@ -23,6 +23,12 @@ def make_detector() -> cv2.aruco.ArucoDetector:
     # default 0.125 ArUco merges the two and keeps the wrong one (seen here
     # at the desired pose).
     params.minMarkerDistanceRate = 0.05
+    # One adaptive threshold, not ArUco's three (windows 3, 13, 23 px): 0.6 ms
+    # a frame instead of 1.4, the same corners on the rendered test poses.
+    # 23 px is wider than a cell at the closest view (15 px at 0.26 m), so
+    # the window always spans the black border and the white around it.
+    params.adaptiveThreshWinSizeMin = 23
+    params.adaptiveThreshWinSizeMax = 23
     return cv2.aruco.ArucoDetector(tag_dictionary(), params)
 
 

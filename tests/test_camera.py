@@ -1,7 +1,13 @@
 """Tests of cdpr_drake.camera: the geometric camera alone, the config, and
 the rendered camera with FeatureExtraction on its images."""
 
+import json
+import os
+import shutil
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -16,17 +22,25 @@ from pydrake.systems.sensors import ImageRgba8U
 
 from analysis.fit_camera_mount import X_WP0, ideal_servo_path
 from cdpr_drake.camera import (
+    RENDERER_NAME,
     CameraConfig,
     GeometricCamera,
     add_rendered_camera,
+    make_render_engine,
+    project_tag_corners,
     tag_in_view,
 )
 from cdpr_drake.errors import ConfigError
-from cdpr_drake.feature_extraction import FeatureExtraction
+from cdpr_drake.feature_extraction import (
+    FeatureExtraction,
+    detect_tag_corners,
+    make_detector,
+)
 from cdpr_drake.features import features_from_pose, theta_u
 from cdpr_drake.tag import tag_image
 
 CONFIG = CameraConfig()
+ROOT = Path(__file__).resolve().parents[1]
 X_PC = CONFIG.X_PC_transform()
 X_WT = CONFIG.X_WT_transform()
 
@@ -130,6 +144,8 @@ tag_size_m: 0.06
         CameraConfig(mode="fisheye").validate()
     with pytest.raises(ConfigError, match="camera.tag_size_m"):
         CameraConfig(tag_size_m=0.0).validate()
+    with pytest.raises(ConfigError, match="camera.renderer"):
+        CameraConfig(renderer="ospray").validate()
 
 
 def test_tag_texture_has_a_white_quiet_zone():
@@ -147,18 +163,21 @@ def test_tag_texture_has_a_white_quiet_zone():
 
 
 class Rendered:
-    """One rendered-camera diagram for the module; frames rendered by pose."""
+    """One rendered-camera diagram; frames rendered by pose."""
 
-    def __init__(self):
-        self.config = CameraConfig(mode="rendered")
+    def __init__(self, renderer="auto"):
+        self.config = CameraConfig(mode="rendered", renderer=renderer)
         builder = DiagramBuilder()
         add_rendered_camera(builder, None, self.config)
         builder.ExportInput(
             builder.GetSubsystemByName("platform_pose_to_geometry").X_WP_input, "X_WP"
         )
+        scene_graph = builder.GetSubsystemByName("scene_graph")
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
         self.sensor = self.diagram.GetSubsystemByName("camera_sensor")
+        type_name = scene_graph.GetRendererTypeName(RENDERER_NAME)
+        self.kind = "gl" if "RenderEngineGl" in type_name else "vtk"
         self.fe = FeatureExtraction(self.config)
         self.fe_context = self.fe.CreateDefaultContext()
         self.render_s = []
@@ -189,8 +208,11 @@ class Rendered:
 
 @pytest.fixture(scope="module")
 def rendered():
+    """The default renderer (camera.renderer "auto": GL with Xvfb, else VTK).
+    The other one is tested in its own process: a process renders with one
+    kind only (camera.make_render_engine)."""
     r = Rendered()
-    r.image(X_WP0)  # VTK's first frame costs about a second; keep it out
+    r.image(X_WP0)  # the renderer's first frame costs up to a second; keep it out
     r.render_s.clear()
     return r
 
@@ -206,30 +228,120 @@ def _grid():
     return poses
 
 
-def test_rendered_accuracy_on_a_grid(rendered):
+def _accuracy(rendered) -> dict:
+    """Corner and PnP errors of the rendered camera over the grid."""
     poses = _grid()
-    depths = [_X_CT(X).translation()[2] for X in poses]
-    assert min(depths) < 0.27 and max(depths) > 0.39
-    dp, dth = [], []
+    dp, dth, duv, visible = [], [], [], []
+    detector = make_detector()
     for X_WP in poses:
-        out = rendered.extract(rendered.image(X_WP))
-        assert out["visible"][0] == 1.0
+        image = rendered.image(X_WP)
+        out = rendered.extract(image)
+        visible.append(float(out["visible"][0]))
+        gray = cv2.cvtColor(image.data, cv2.COLOR_RGBA2GRAY)
+        uv, _ = project_tag_corners(_X_CT(X_WP), CONFIG.K(), CONFIG.tag_size_m)
+        duv.append(detect_tag_corners(detector, gray, CONFIG.tag_id) - uv)
         X_true, X_CT = _X_CT(X_WP), out["X_CT"]
         dp.append(np.linalg.norm(X_CT.translation() - X_true.translation()))
         dth.append(
             np.linalg.norm(theta_u(X_true.rotation().inverse() @ X_CT.rotation()))
         )
+    duv = np.array(duv).reshape(-1, 2)
+    return {
+        "renderer": rendered.kind,
+        "poses": len(poses),
+        "visible": visible,
+        "corner_bias_px": duv.mean(axis=0).tolist(),
+        "corner_rms_px": float(np.sqrt(np.mean(duv**2))),
+        "position_max_mm": 1e3 * max(dp),
+        "position_mean_mm": 1e3 * float(np.mean(dp)),
+        "angle_max_deg": float(np.degrees(max(dth))),
+        "angle_mean_deg": float(np.degrees(np.mean(dth))),
+        "render_ms": 1e3 * float(np.median(rendered.render_s)),
+        "detect_ms": 1e3 * float(np.median(rendered.detect_s)),
+    }
+
+
+def _check_accuracy(a: dict):
     print(
-        f"\nrendered PnP over {len(poses)} poses: position error max "
-        f"{max(dp) * 1e3:.2f} mm (mean {np.mean(dp) * 1e3:.2f}), angle error max "
-        f"{np.degrees(max(dth)):.2f} deg (mean {np.degrees(np.mean(dth)):.2f}); "
-        f"render {np.median(rendered.render_s) * 1e3:.1f} ms, detection + PnP "
-        f"{np.median(rendered.detect_s) * 1e3:.1f} ms per frame (median)"
+        f"\n{a['renderer']}: corners off by "
+        f"{np.round(a['corner_bias_px'], 3)} px on average, rms "
+        f"{a['corner_rms_px']:.2f} px; PnP over {a['poses']} poses: position "
+        f"error max {a['position_max_mm']:.2f} mm (mean "
+        f"{a['position_mean_mm']:.2f}), angle error max {a['angle_max_deg']:.2f} "
+        f"deg (mean {a['angle_mean_deg']:.2f}); render {a['render_ms']:.1f} ms, "
+        f"detection + PnP {a['detect_ms']:.1f} ms per frame (median)"
     )
-    # Issue 3 aims at 2 mm; measured here 2.5 mm max (1.5 mm mean), mostly
-    # depth at 0.4 m: SUBPIX pulls the square's corners ~0.3 px inwards.
-    assert max(dp) < 3e-3
-    assert np.degrees(max(dth)) < 0.5
+    assert a["visible"] == [1.0] * a["poses"]
+    # The principal point follows OpenCV's pixel-centre convention
+    # (camera.PRINCIPAL_POINT_SHIFT_PX): without the shift, −0.5 px in both.
+    assert np.all(np.abs(a["corner_bias_px"]) < 0.1)
+    assert a["corner_rms_px"] < 0.35
+    # Issue 3 aims at 2 mm; measured here 2.1 mm max (1.1 mm mean) with GL,
+    # 2.3 mm (1.7 mm) with VTK, mostly depth at 0.4 m.
+    assert a["position_max_mm"] < 3.0
+    assert a["angle_max_deg"] < 0.5
+
+
+def test_rendered_accuracy_on_a_grid(rendered):
+    depths = [_X_CT(X).translation()[2] for X in _grid()]
+    assert min(depths) < 0.27 and max(depths) > 0.39
+    _check_accuracy(_accuracy(rendered))
+
+
+def test_rendered_camera_uses_gl(rendered):
+    """The default renderer is GL where Xvfb is installed (always under CI:
+    .ci/run installs it)."""
+    if rendered.kind != "gl":
+        if os.environ.get("CI"):
+            pytest.fail("camera.renderer auto gave VTK: is Xvfb installed?")
+        pytest.skip("no Xvfb and no X display: the rendered camera uses VTK")
+
+
+def test_rendered_accuracy_of_the_other_renderer(rendered):
+    """The renderer that the default did not pick, in its own process (a
+    process renders with one kind only: camera.make_render_engine)."""
+    other = "vtk" if rendered.kind == "gl" else "gl"
+    code = (
+        "import json; from tests.test_camera import X_WP0, Rendered, _accuracy; "
+        f"r = Rendered({other!r}); r.image(X_WP0); r.render_s.clear(); "
+        "print(json.dumps(_accuracy(r)))"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT
+    )
+    if run.returncode != 0 and "needs an X display" in run.stderr:
+        pytest.skip("RenderEngineGl: no Xvfb and no X display")
+    assert run.returncode == 0, run.stderr
+    a = json.loads(run.stdout.strip().splitlines()[-1])
+    assert a["renderer"] == other
+    _check_accuracy(a)
+
+
+def test_one_renderer_kind_per_process(rendered):
+    other = "vtk" if rendered.kind == "gl" else "gl"
+    with pytest.raises(ConfigError, match="cannot share a process"):
+        make_render_engine(other)
+    assert make_render_engine("auto")[1] == rendered.kind
+
+
+def test_the_private_xvfb_ends_with_its_process(rendered):
+    if rendered.kind != "gl" or shutil.which("Xvfb") is None:
+        pytest.skip("no private Xvfb here")
+    code = (
+        "from tests.test_camera import X_WP0, Rendered; import cdpr_drake.camera "
+        "as c; Rendered().image(X_WP0); print(c._xvfb.pid)"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT
+    )
+    assert run.returncode == 0, run.stderr
+    pid = int(run.stdout.split()[-1])
+    deadline = time.monotonic() + 5.0
+    while Path(f"/proc/{pid}").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    # Gone, or a zombie that its parent (the -c process, now gone) left to init.
+    status = Path(f"/proc/{pid}/status")
+    assert not status.exists() or "zombie" in status.read_text()
 
 
 def test_geometric_and_rendered_features_agree(rendered):
@@ -284,8 +396,8 @@ def test_rendered_detection_fails_cleanly(rendered):
 
 
 def test_rendered_camera_in_a_simulation():
-    """The frame hold renders at the camera rate and FeatureExtraction sees
-    the tag in the frame of the same tick."""
+    """The frame hold renders at the camera rate, once a frame, and
+    FeatureExtraction sees the tag in the frame of the same tick."""
     config = CameraConfig(mode="rendered")
     builder = DiagramBuilder()
     pose = builder.AddSystem(ConstantValueSource(AbstractValue.Make(X_WP0)))
@@ -300,3 +412,8 @@ def test_rendered_camera_in_a_simulation():
     assert fe.visible_output.Eval(context)[0] == 1.0
     X_CT = fe.X_CT_output.Eval(context)
     assert np.linalg.norm(X_CT.translation() - _X_CT(X_WP0).translation()) < 2e-3
+    sensor = simulator.get_system().GetSubsystemByName("camera_sensor")
+    simulator.AdvanceTo(0.2)
+    # One render a frame, exposed at t = 0, 0.04, …, 0.16 (the hold's update
+    # at t = 0.2 opens the next step).
+    assert sensor.num_renders == 5
