@@ -5,8 +5,8 @@
 - E4, geometric camera, no recording, 8 s: the simulation loop's real-time
   factor, and the whole `cdpr-drake run E4 --camera geometric --no-record
   --duration 8` process (start-up included), timed as a subprocess;
-- E4 with the rendered camera over a shorter run (its RTF; the wall time of
-  8 s is extrapolated from it, and said so);
+- E4 with the rendered camera, 8 s, no recording: the loop's real-time
+  factor; and the rendered camera's cost per frame (render, detection + PnP);
 - `cdpr-drake reproduce` as a whole process, geometric (rendered with full);
 - the floor: one plant derivative evaluation against one of an empty Python
   LeafSystem, both alone in a Simulator, same integrator, same step;
@@ -56,7 +56,6 @@ TARGETS = {
     "camera_frame_ms": ("<=", 15.0),
 }
 E4_DURATION_S = 8.0
-RENDERED_DURATION_S = 2.0
 # The fixed step of the floor and peer comparisons: the plant's cable mode is
 # about 100 rad/s, so 2 ms is accurate (DESIGN.md section 7).
 PEER_STEP_S = 0.002
@@ -480,15 +479,17 @@ def mujoco_peer(repeat: int = 3, step: float = PEER_STEP_S) -> dict:
 # --- everything ------------------------------------------------------------------
 
 
-def camera_frame_costs(frames: int = 20) -> dict:
+def camera_frame_costs(frames: int = 20, repeat: int = 1) -> dict:
     """Per-frame cost of the rendered camera (issue 3): one render of the
-    RgbdSensor's colour image, and ArUco detection plus solvePnP on it, at
-    poses along the first centimetres of E4 (each a new frame, no cache)."""
+    camera's colour image (camera.RenderedCamera, with camera.renderer
+    "auto"), and ArUco detection plus solvePnP on it, at poses along the
+    first centimetres of E4 (each a new frame, no cache). Each figure is the
+    median over the frames, the best of `repeat` passes."""
     import cv2
     from pydrake.math import RigidTransform
     from pydrake.systems.framework import DiagramBuilder
 
-    from cdpr_drake.camera import CameraConfig, add_rendered_camera
+    from cdpr_drake.camera import RENDERER_NAME, CameraConfig, add_rendered_camera
     from cdpr_drake.feature_extraction import (
         detect_tag_corners,
         make_detector,
@@ -498,6 +499,9 @@ def camera_frame_costs(frames: int = 20) -> dict:
     config = CameraConfig(mode="rendered")
     builder = DiagramBuilder()
     add_rendered_camera(builder, None, config)
+    renderer = builder.GetSubsystemByName("scene_graph").GetRendererTypeName(
+        RENDERER_NAME
+    )
     pose = builder.GetSubsystemByName("platform_pose_to_geometry")
     sensor = builder.GetSubsystemByName("camera_sensor")
     builder.ExportInput(pose.X_WP_input, "X_WP")
@@ -506,28 +510,31 @@ def camera_frame_costs(frames: int = 20) -> dict:
     context = diagram.CreateDefaultContext()
     X0 = initial_pose()
     detector = make_detector()
-    render, detect, found = [], [], 0
-    for k in range(frames + 1):
-        X = RigidTransform(X0.rotation(), X0.translation() + [0.0005 * k, 0, 0])
-        diagram.get_input_port(0).FixValue(context, X)
-        start = time.perf_counter()
-        image = diagram.get_output_port(0).Eval(context)
-        t_render = time.perf_counter() - start
-        start = time.perf_counter()
-        gray = cv2.cvtColor(image.data, cv2.COLOR_RGBA2GRAY)
-        corners = detect_tag_corners(detector, gray, config.tag_id)
-        if corners is not None and k > 0:
-            found += (
-                tag_pose_from_corners(corners, config.K(), config.tag_size_m)
-                is not None
-            )
-        t_detect = time.perf_counter() - start
-        if k > 0:  # the first frame builds the VTK pipeline
-            render.append(t_render)
-            detect.append(t_detect)
-    render_ms = float(1e3 * np.median(render))
-    detect_ms = float(1e3 * np.median(detect))
+    render_ms, detect_ms = np.inf, np.inf
+    for _ in range(repeat):
+        render, detect, found = [], [], 0
+        for k in range(frames + 1):
+            X = RigidTransform(X0.rotation(), X0.translation() + [0.0005 * k, 0, 0])
+            diagram.get_input_port(0).FixValue(context, X)
+            start = time.perf_counter()
+            image = diagram.get_output_port(0).Eval(context)
+            t_render = time.perf_counter() - start
+            start = time.perf_counter()
+            gray = cv2.cvtColor(image.data, cv2.COLOR_RGBA2GRAY)
+            corners = detect_tag_corners(detector, gray, config.tag_id)
+            if corners is not None and k > 0:
+                found += (
+                    tag_pose_from_corners(corners, config.K(), config.tag_size_m)
+                    is not None
+                )
+            t_detect = time.perf_counter() - start
+            if k > 0:  # the first frame sets the renderer up
+                render.append(t_render)
+                detect.append(t_detect)
+        render_ms = min(render_ms, float(1e3 * np.median(render)))
+        detect_ms = min(detect_ms, float(1e3 * np.median(detect)))
     return {
+        "renderer": renderer.split("::")[-1],
         "render_ms": render_ms,
         "detect_pnp_ms": detect_ms,
         "camera_frame_ms": render_ms + detect_ms,
@@ -546,7 +553,7 @@ def _verdict(name, value) -> str:
 
 def run_benchmarks(repeat: int = 3, full: bool = False, stream=print) -> dict:
     """Measures every figure of issue 6 and prints them with the targets.
-    With full, the rendered `reproduce` is timed too (several minutes)."""
+    With full, the rendered `reproduce` is timed too (about a minute)."""
     r = {"machine": machine()}
     m = r["machine"]
     v = m["versions"]
@@ -574,19 +581,19 @@ def run_benchmarks(repeat: int = 3, full: bool = False, stream=print) -> dict:
         + _verdict("e4_geometric_process_s", t)
     )
 
-    r["e4_rendered"] = rd = e4_loop("rendered", RENDERED_DURATION_S, 1)
+    r["e4_rendered"] = rd = e4_loop("rendered", E4_DURATION_S, max(1, repeat - 1))
     r["e4_rendered_rtf"] = rd["rtf"]
     stream(
-        f"E4 rendered, first {rd['sim_time_s']:g} s (of {E4_DURATION_S:g}), no "
-        f"recording: loop {rd['loop_wall_s']:.2f} s, {rd['rtf']:.2f}x real time "
-        f"(8 s would take about {E4_DURATION_S / rd['rtf']:.1f} s at that rate): "
+        f"E4 rendered, {rd['sim_time_s']:g} s, no recording: loop "
+        f"{rd['loop_wall_s']:.2f} s, {rd['rtf']:.2f}x real time: "
         + _verdict("e4_rendered_rtf", rd["rtf"])
     )
 
-    r["camera_frame"] = cf = camera_frame_costs()
+    r["camera_frame"] = cf = camera_frame_costs(repeat=repeat)
     r["camera_frame_ms"] = cf["camera_frame_ms"]
     stream(
-        f"rendered camera, per frame (median of {cf['frames']}): render "
+        f"rendered camera ({cf['renderer']}), per frame (median of "
+        f"{cf['frames']}, best of {repeat}): render "
         f"{cf['render_ms']:.1f} ms, detection + PnP {cf['detect_pnp_ms']:.1f} ms, "
         f"together {cf['camera_frame_ms']:.1f} ms: "
         + _verdict("camera_frame_ms", cf["camera_frame_ms"])

@@ -9,6 +9,7 @@ from cdpr_drake.bench import TARGETS, _verdict, camera_frame_costs, floor
 def test_camera_frame_costs_render_and_find_the_tag():
     c = camera_frame_costs(frames=3)
     assert c["frames_with_pose"] == 3  # every rendered frame gave a pose
+    assert c["renderer"] in ("RenderEngineGl", "RenderEngineVtk")
     assert c["render_ms"] > 0 and c["detect_pnp_ms"] > 0
     assert np.isclose(c["camera_frame_ms"], c["render_ms"] + c["detect_pnp_ms"])
 
