@@ -247,6 +247,13 @@ class GeometricCamera(DiscreteLeafSystem):
         self._sigma = config.pixel_noise_std_px
         self._seed = config.seed
         self._period = config.period_s
+        # Constants of every frame (issue 6): the corners in T as the 3×4
+        # that RigidTransform.multiply takes without a copy (column-major),
+        # the intrinsics as floats.
+        self._p_TQ = np.asfortranarray(tag_corners_T(self._tag_size).T)
+        self._fc = tuple(
+            float(v) for v in (*self._K[:2, :2].diagonal(), *self._K[:2, 2])
+        )
         self.X_WP_input = self.DeclareAbstractInputPort(
             "X_WP", AbstractValue.Make(RigidTransform())
         )
@@ -270,15 +277,35 @@ class GeometricCamera(DiscreteLeafSystem):
     def _update(self, context, state):
         X_CT = self.X_CT(self.X_WP_input.Eval(context))
         x = state.get_mutable_discrete_state().get_mutable_vector(self._state)
-        if not tag_in_view(X_CT, self._K, self._width, self._height, self._tag_size):
+        # tag_in_view and project_tag_corners in one pass, with one projection
+        # (not two) and scalar arithmetic on the 4 corners (issue 6): the same
+        # operations as their numpy forms, so the same pixels.
+        (r00, r01, r02, tx), (r10, r11, r12, ty), (r20, r21, r22, tz) = (
+            X_CT.GetAsMatrix34().tolist()
+        )
+        corners = X_CT.multiply(self._p_TQ).T.tolist()  # p_CQ, 4×3
+        # The printed face towards the camera (p_CT · z_T < 0), every corner
+        # in front of it and inside the image.
+        visible = tx * r02 + ty * r12 + tz * r22 < 0.0
+        visible = visible and all(z > 0.0 for _, _, z in corners)
+        uv = []
+        if visible:
+            fx, fy, cx, cy = self._fc
+            u_max, v_max = self._width - 0.5, self._height - 0.5
+            for X, Y, Z in corners:
+                u, v = X / Z * fx + cx, Y / Z * fy + cy
+                if not (-0.5 <= u <= u_max and -0.5 <= v <= v_max):
+                    visible = False
+                    break
+                uv += (u, v)
+        if not visible:
             x.SetAtIndex(8, 0.0)
             return
-        uv, _ = project_tag_corners(X_CT, self._K, self._tag_size)
         if self._sigma > 0:
             k = int(round(context.get_time() / self._period))
             rng = np.random.default_rng([self._seed, k])
-            uv = uv + rng.normal(0.0, self._sigma, uv.shape)
-        x.SetFromVector(np.concatenate([uv.reshape(-1), [1.0]]))
+            uv = (np.array(uv) + rng.normal(0.0, self._sigma, (4, 2)).ravel()).tolist()
+        x.SetFromVector(np.array([*uv, 1.0]))
 
     def _calc_corners(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._state).value()[:8])

@@ -18,6 +18,7 @@ outputs are both held, so their sum into the winches is held too.
 """
 
 import dataclasses
+import math
 import time
 import traceback
 
@@ -34,8 +35,8 @@ from cdpr_drake.control import (
     CableJacobian,
     PoseEstimator,
     VisualServoLaw,
+    _rotation_rows_from_theta_u,
     adjoint_matrix,
-    rotation_from_theta_u,
 )
 from cdpr_drake.faults import (
     CAMERA_KINDS,
@@ -47,10 +48,16 @@ from cdpr_drake.faults import (
     WinchFaults,
 )
 from cdpr_drake.feature_extraction import FeatureExtraction
-from cdpr_drake.features import features_from_pose, interaction_matrix
+from cdpr_drake.features import (
+    _features,
+    _interaction_matrix_inverse_scalar,
+    _interaction_matrix_scalar,
+    _theta_u_rows,
+    features_from_pose,
+)
 from cdpr_drake.kinematics import (
     GRAVITY_W,
-    jacobian,
+    _jacobian_scalar,
     pretensioned_lengths,
     unstretched_lengths,
 )
@@ -66,7 +73,7 @@ from cdpr_drake.runlog import (
 )
 from cdpr_drake.scenario import Models, Scenario, make_models
 from cdpr_drake.sensors import TensionSensors
-from cdpr_drake.stability import stability_matrix, stability_min_eig
+from cdpr_drake.stability import stability_matrix_from_inverses, stability_min_eig
 from cdpr_drake.tca import TensionCorrection
 from cdpr_drake.tda import (
     TdaLengthCorrection,
@@ -104,6 +111,9 @@ class StabilityMonitor(DiscreteLeafSystem):
         self._X_CdT = scenario.camera.X_CdT_transform()
         self._A_d = adjoint_matrix(models.true_X_PC)
         self._A_d_hat = adjoint_matrix(models.nominal_X_PC)
+        # Constants of every evaluation, computed once (issue 6).
+        self._A_d_inv = np.linalg.inv(self._A_d)
+        self._X_CP = models.true_X_PC.inverse()
         self._tau_t = scenario.tca.tau_threshold_N
         m = models.true_robot.num_cables
         rt = AbstractValue.Make(RigidTransform())
@@ -122,16 +132,25 @@ class StabilityMonitor(DiscreteLeafSystem):
         self, X_WP, X_WP_hat, s, Z, tu, tau_m, X_WT=None
     ) -> tuple[float, int]:
         X_WT = self._X_WT if X_WT is None else X_WT
-        X_CT = self._models.true_X_PC.inverse() @ X_WP.inverse() @ X_WT
-        s_true, Z_true, tu_true = features_from_pose(X_CT, self._X_CdT)
-        L_s = interaction_matrix(
-            rotation_from_theta_u(tu_true), s_true[3], s_true[4], Z_true
+        X_CT = self._X_CP @ X_WP.inverse() @ X_WT
+        # Speed (issue 6), the same Π: L_s from R_CdC and its θu as
+        # features_from_pose has them (not R rebuilt from θu and θu again from
+        # R), L̂_s⁻¹ in closed form instead of a 6×6 inversion, A_d⁻¹ computed
+        # once, and the scalar forms of L_s, L̂_s⁻¹, exp([θu]×) and A. These
+        # agree with the numpy forms of the control path to ~1e-16, not bit
+        # for bit, which is noise for a logged criterion (it feeds nothing).
+        s_true, Z_true, _, R_CdC, tu_true = _features(X_CT, self._X_CdT)
+        L_s = _interaction_matrix_scalar(R_CdC, tu_true, s_true[3], s_true[4], Z_true)
+        R_hat = _rotation_rows_from_theta_u(*(float(c) for c in tu))
+        L_s_hat_inv = _interaction_matrix_inverse_scalar(
+            R_hat, _theta_u_rows(R_hat), float(s[3]), float(s[4]), float(Z)
         )
-        L_s_hat = interaction_matrix(rotation_from_theta_u(tu), s[3], s[4], Z)
-        A = jacobian(self._models.true_robot, X_WP)
-        A_hat = jacobian(self._models.nominal_robot, X_WP_hat)
+        A = _jacobian_scalar(self._models.true_robot, X_WP)
+        A_hat = _jacobian_scalar(self._models.nominal_robot, X_WP_hat)
         taut = np.asarray(tau_m) >= self._tau_t
-        Pi = stability_matrix(L_s, self._A_d, A, A_hat, self._A_d_hat, L_s_hat, taut)
+        Pi = stability_matrix_from_inverses(
+            L_s, self._A_d_inv, A, A_hat, self._A_d_hat, L_s_hat_inv, taut
+        )
         return stability_min_eig(Pi), int(taut.sum())
 
     def _calc(self, context, output):
@@ -144,7 +163,8 @@ class StabilityMonitor(DiscreteLeafSystem):
             self.tension_measured_input.Eval(context),
             None if self.X_WT_input is None else self.X_WT_input.Eval(context),
         )
-        output.SetFromVector([min_eig, n_taut])
+        output.SetAtIndex(0, min_eig)  # SetAtIndex: cheaper than from a list
+        output.SetAtIndex(1, float(n_taut))
 
 
 @dataclasses.dataclass
@@ -534,9 +554,11 @@ class FailureChecks:
         self.lost_since = None
 
     def check(self, t: float, x, tau, visible: bool) -> str | None:
-        if not np.all(np.isfinite(x)):
+        x = np.asarray(x, dtype=float)
+        if not np.isfinite(x).all():
             return "the platform state is not finite"
-        speed = float(np.linalg.norm(x[10:13]))
+        v = x[10:13]
+        speed = math.sqrt(float(v @ v))  # np.linalg.norm, without its overhead
         if speed > self.max_speed:
             return (
                 f"the platform is unstable: it moved at {speed:.2f} m/s at t = "

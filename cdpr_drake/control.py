@@ -23,7 +23,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 
 from cdpr_drake.errors import ConfigError, non_negative_number, positive_number
-from cdpr_drake.features import drake_twist, interaction_matrix_inverse, skew
+from cdpr_drake.features import _I3, drake_twist, interaction_matrix_inverse, skew
 from cdpr_drake.kinematics import jacobian
 from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.robot import Robot
@@ -53,7 +53,24 @@ def rotation_from_theta_u(tu) -> np.ndarray:
         a, b = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
     else:
         a, b = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
-    return np.eye(3) + a * S + b * (S @ S)
+    return _I3 + a * S + b * (S @ S)  # _I3: np.eye(3) made once
+
+
+def _rotation_rows_from_theta_u(x: float, y: float, z: float) -> list:
+    """rotation_from_theta_u's entries, by scalar arithmetic ([θu]×² =
+    θu θuᵀ − θ² I written out), for the StabilityMonitor (issue 6): equal to
+    rotation_from_theta_u to ~1e-16 but not bit for bit (BLAS rounds its
+    [θu]×² its own way), so the servo law keeps rotation_from_theta_u."""
+    th = math.sqrt(x * x + y * y + z * z)
+    if th < 1e-6:
+        a, b = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
+    else:
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
+    return [
+        [1.0 + b * (-z * z - y * y), -a * z + b * (y * x), a * y + b * (z * x)],
+        [a * z + b * (x * y), 1.0 + b * (-z * z - x * x), -a * x + b * (z * y)],
+        [-a * y + b * (x * z), a * x + b * (y * z), 1.0 + b * (-y * y - x * x)],
+    ]
 
 
 def adjoint_matrix(X_PC: RigidTransform) -> np.ndarray:
@@ -290,8 +307,15 @@ def se3_exp(V, dt: float) -> tuple[np.ndarray, np.ndarray]:
     (Taylor series below θ = 1e-6). This is the exact motion under a constant
     body twist, ViSP's vpExponentialMap::direct.
     """
-    wx, wy, wz = (float(c) * dt for c in V[0:3])
-    rho = np.asarray(V[3:6], dtype=float) * dt
+    q, p = _se3_exp(V, dt)
+    return np.array(q), np.array(p)
+
+
+def _se3_exp(V, dt: float):
+    """se3_exp as two tuples of floats. Scalar arithmetic throughout: np.cross
+    on 3-vectors costs ~25 µs a call (issue 6); the cross products below are
+    np.cross's own formula."""
+    wx, wy, wz, rx, ry, rz = (float(c) * dt for c in V[0:6])
     th2 = wx * wx + wy * wy + wz * wz
     th = math.sqrt(th2)
     if th < 1e-6:
@@ -301,23 +325,22 @@ def se3_exp(V, dt: float) -> tuple[np.ndarray, np.ndarray]:
         b = (1.0 - math.cos(th)) / th2
         c = (th - math.sin(th)) / (th2 * th)
         s_half = math.sin(0.5 * th) / th
-    q = np.array([math.cos(0.5 * th), s_half * wx, s_half * wy, s_half * wz])
-    phi = np.array([wx, wy, wz])
-    phi_x_rho = np.cross(phi, rho)
-    p = rho + b * phi_x_rho + c * np.cross(phi, phi_x_rho)
+    q = (math.cos(0.5 * th), s_half * wx, s_half * wy, s_half * wz)
+    # φ × ρ and φ × (φ × ρ), φ = ω dt, ρ = v dt
+    ax, ay, az = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
+    cx, cy, cz = wy * az - wz * ay, wz * ax - wx * az, wx * ay - wy * ax
+    p = (rx + b * ax + c * cx, ry + b * ay + c * cy, rz + b * az + c * cz)
     return q, p
 
 
-def _quaternion_product(a, b) -> np.ndarray:
+def _quaternion_product(a, b) -> tuple:
     aw, ax, ay, az = a
     bw, bx, by, bz = b
-    return np.array(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ]
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
     )
 
 
@@ -415,28 +438,29 @@ class PoseEstimator(DiscreteLeafSystem):
             q_state.set_value(-q_new if q_new @ q < 0.0 else q_new)
             p_state.set_value(X.translation())
             return
-        dq, dp = se3_exp(self.V_P_P_input.Eval(context), self._period)
-        q_new = _quaternion_product(q, dq)
+        # Scalar arithmetic on Python floats (issue 6), except the 3×3 product
+        # and the dot product, which stay numpy's for their rounding.
+        dq, dp = _se3_exp(self.V_P_P_input.Eval(context), self._period)
+        q = q.tolist()
+        q_new = np.array(_quaternion_product(q, dq))
         q_new /= math.sqrt(float(q_new @ q_new))
-        R_WP = _rotation_from_quaternion(q)
+        R_WP = np.array(_rotation_rows_from_quaternion(q))
         q_state.set_value(q_new)
-        p_state.set_value(p + R_WP @ dp)
+        p_state.set_value(p + R_WP @ np.array(dp))
 
     def _calc_X_WP_hat(self, context, output):
         q = context.get_discrete_state(self._quat_index).get_value()
         p = context.get_discrete_state(self._p_index).get_value()
-        output.set_value(
-            RigidTransform(RotationMatrix(_rotation_from_quaternion(q)), p)
-        )
+        R_WP = np.array(_rotation_rows_from_quaternion(q.tolist()))
+        output.set_value(RigidTransform(RotationMatrix(R_WP), p))
 
 
-def _rotation_from_quaternion(q) -> np.ndarray:
-    """The rotation matrix of a unit quaternion (w, x, y, z)."""
+def _rotation_rows_from_quaternion(q) -> tuple:
+    """The rotation matrix of a unit quaternion (w, x, y, z), as three rows
+    (tuples of floats)."""
     w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
     )

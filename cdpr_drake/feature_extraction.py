@@ -9,7 +9,7 @@ from pydrake.systems.sensors import ImageRgba8U
 
 from cdpr_drake.camera import CameraConfig
 from cdpr_drake.errors import ConfigError
-from cdpr_drake.features import features_from_pose
+from cdpr_drake.features import _features
 from cdpr_drake.leaf_system import DiscreteLeafSystem
 from cdpr_drake.tag import tag_corners_T, tag_dictionary
 
@@ -45,8 +45,13 @@ def detect_tag_corners(detector, image_gray: np.ndarray, tag_id: int):
 
 def tag_pose_from_corners(corners_px, K: np.ndarray, tag_size: float):
     """X_CT from the 4 corners by solvePnP (SOLVEPNP_IPPE_SQUARE), or None."""
+    return _tag_pose(corners_px, K, tag_corners_T(tag_size))
+
+
+def _tag_pose(corners_px, K: np.ndarray, p_TQ: np.ndarray):
+    """tag_pose_from_corners with the object points p_TQ (4×3) given."""
     ok, rvec, tvec = cv2.solvePnP(
-        tag_corners_T(tag_size),
+        p_TQ,
         np.asarray(corners_px, dtype=float).reshape(4, 1, 2),
         K,
         None,
@@ -116,6 +121,7 @@ class FeatureExtraction(DiscreteLeafSystem):
         self._tag_size = config.tag_size_m
         self._tag_id = config.tag_id
         self._X_CdT = config.X_CdT_transform()
+        self._p_TQ = tag_corners_T(self._tag_size)  # the PnP's object points
         if source == "image":
             self._detector = make_detector()
             k = config.intrinsics
@@ -153,9 +159,12 @@ class FeatureExtraction(DiscreteLeafSystem):
         return self.DeclareVectorOutputPort(name, size, calc, ticket)
 
     def _state_vector(self, X_CT: RigidTransform, visible: float) -> np.ndarray:
-        s, Z, tu = features_from_pose(X_CT, self._X_CdT)
-        return np.concatenate(
-            [s, [Z], tu, s[3:5], [visible], X_CT.GetAsMatrix34().reshape(-1)]
+        s, Z, _, _, tu = _features(X_CT, self._X_CdT)
+        s = s.tolist()
+        # One array from floats (issue 6): np.concatenate of six pieces cost
+        # more than the features.
+        return np.array(
+            [*s, Z, *tu, s[3], s[4], visible, *X_CT.GetAsMatrix34().ravel().tolist()]
         )
 
     def corners(self, context):
@@ -173,7 +182,7 @@ class FeatureExtraction(DiscreteLeafSystem):
         corners = self.corners(context)
         X_CT = None
         if corners is not None:
-            X_CT = tag_pose_from_corners(corners, self._K, self._tag_size)
+            X_CT = _tag_pose(corners, self._K, self._p_TQ)
         if X_CT is None or X_CT.translation()[2] <= 0.0:
             x.SetAtIndex(_VIS.start, 0.0)  # hold the rest
             return

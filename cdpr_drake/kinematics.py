@@ -9,6 +9,8 @@ Conventions (../shared/DESIGN.md section 2):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from scipy.optimize import linprog
@@ -41,6 +43,41 @@ def xyz_rxyz_deg_from_pose(X: RigidTransform) -> tuple[np.ndarray, np.ndarray]:
     return X.translation().copy(), np.degrees([a, b, c])
 
 
+def cross_rows(a, b, out=None) -> np.ndarray:
+    """a_i × b_i for every row of two (m×3) arrays, as an (m×3) array (into
+    `out` if given).
+
+    np.cross's own products and differences, so the same bits, as nine
+    ufunc calls on column views: np.cross's generic axis handling cost
+    ~25-50 µs a call for m = 8, nearly all overhead (issue 6)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if out is None:
+        out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
+    bx, by, bz = b[:, 0], b[:, 1], b[:, 2]
+    np.subtract(ay * bz, az * by, out=out[:, 0])
+    np.subtract(az * bx, ax * bz, out=out[:, 1])
+    np.subtract(ax * by, ay * bx, out=out[:, 2])
+    return out
+
+
+def cross3(a, b) -> np.ndarray:
+    """a × b for two 3-vectors by scalar arithmetic: np.cross's formula, so
+    the same bits, without its ~25 µs of overhead a call (issue 6)."""
+    ax, ay, az = (float(c) for c in a)
+    bx, by, bz = (float(c) for c in b)
+    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
+
+
+def _cable_vectors(robot: Robot, R_WP: np.ndarray, p_WP: np.ndarray):
+    p_PB_W = robot.p_PB @ R_WP.T
+    p_AB_W = p_WP + p_PB_W - robot.p_WA
+    # np.linalg.norm(p_AB_W, axis=1), the same sum, without its dispatch.
+    d = np.sqrt((p_AB_W * p_AB_W).sum(axis=1))
+    return p_AB_W, d, p_AB_W / d[:, None], p_PB_W
+
+
 def cable_vectors(robot: Robot, X_WP: RigidTransform):
     """Returns (p_AB_W, d, u_W, p_PB_W) for every cable at pose X_WP.
 
@@ -48,11 +85,7 @@ def cable_vectors(robot: Robot, X_WP: RigidTransform):
     u_W (m×3): unit vectors A_i → B_i in W. p_PB_W (m×3): from P's origin to
     B_i, expressed in W.
     """
-    R_WP = X_WP.rotation().matrix()
-    p_PB_W = robot.p_PB @ R_WP.T
-    p_AB_W = X_WP.translation() + p_PB_W - robot.p_WA
-    d = np.linalg.norm(p_AB_W, axis=1)
-    return p_AB_W, d, p_AB_W / d[:, None], p_PB_W
+    return _cable_vectors(robot, X_WP.rotation().matrix(), X_WP.translation())
 
 
 def cable_lengths(robot: Robot, X_WP: RigidTransform) -> np.ndarray:
@@ -63,10 +96,37 @@ def cable_lengths(robot: Robot, X_WP: RigidTransform) -> np.ndarray:
 def jacobian(robot: Robot, X_WP: RigidTransform) -> np.ndarray:
     """The forward Jacobian A of eq. 5-6, expressed in P: l̇ = A V_WP_P with the
     platform twist V_WP_P = [ω; v] in P. Row i is [(b_i × u_i)ᵀ, u_iᵀ]."""
-    _, _, u_W, _ = cable_vectors(robot, X_WP)
-    u_P = u_W @ X_WP.rotation().matrix()  # Rows: R_PW u_i.
-    b_P = robot.p_PB
-    return np.hstack([np.cross(b_P, u_P), u_P])  # eq. 6, [ω; v] order
+    R_WP = X_WP.rotation().matrix()
+    _, _, u_W, _ = _cable_vectors(robot, R_WP, X_WP.translation())
+    A = np.empty((u_W.shape[0], 6))
+    A[:, 3:6] = u_W @ R_WP  # rows: u_P = R_PW u_i
+    cross_rows(robot.p_PB, A[:, 3:6], out=A[:, 0:3])  # eq. 6, [ω; v] order
+    return A
+
+
+def _jacobian_scalar(robot: Robot, X_WP: RigidTransform) -> np.ndarray:
+    """jacobian by scalar arithmetic on Python floats, for the
+    StabilityMonitor (issue 6): ~2x faster for m ≈ 8, equal to jacobian to
+    ~1e-16 but not bit for bit (BLAS rounds jacobian's 3×3 products its own
+    way), so the control path keeps jacobian. The cable vectors are taken
+    straight in P: p_AB_P = R_WPᵀ (p_WP − p_WA) + p_PB, u = p_AB_P / d."""
+    (r00, r01, r02, tx), (r10, r11, r12, ty), (r20, r21, r22, tz) = (
+        X_WP.GetAsMatrix34().tolist()
+    )
+    rows = []
+    for (ax, ay, az), (bx, by, bz) in zip(
+        robot.p_WA.tolist(), robot.p_PB.tolist(), strict=True
+    ):
+        qx, qy, qz = tx - ax, ty - ay, tz - az
+        px = qx * r00 + qy * r10 + qz * r20 + bx
+        py = qx * r01 + qy * r11 + qz * r21 + by
+        pz = qx * r02 + qy * r12 + qz * r22 + bz
+        d = math.sqrt(px * px + py * py + pz * pz) or math.nan  # 0/0 as numpy
+        ux, uy, uz = px / d, py / d, pz / d
+        rows.append(
+            (by * uz - bz * uy, bz * ux - bx * uz, bx * uy - by * ux, ux, uy, uz)
+        )
+    return np.array(rows).reshape(-1, 6)
 
 
 def wrench_matrix(robot: Robot, X_WP: RigidTransform) -> np.ndarray:
@@ -75,7 +135,7 @@ def wrench_matrix(robot: Robot, X_WP: RigidTransform) -> np.ndarray:
     is [p_PBi × (−u_i); −u_i]; it equals −Aᵀ re-expressed in W."""
     _, _, u_W, p_PB_W = cable_vectors(robot, X_WP)
     f = -u_W
-    return np.vstack([np.cross(p_PB_W, f).T, f.T])
+    return np.vstack([cross_rows(p_PB_W, f).T, f.T])
 
 
 def gravity_wrench(
@@ -84,7 +144,7 @@ def gravity_wrench(
     """Gravity's wrench [torque; force] about P's origin, in W."""
     f = robot.mass * np.asarray(gravity_W)
     p_PScm_W = X_WP.rotation().matrix() @ robot.p_PScm
-    return np.concatenate([np.cross(p_PScm_W, f), f])
+    return np.concatenate([cross3(p_PScm_W, f), f])
 
 
 def static_tensions(

@@ -145,7 +145,10 @@ class TensionSensors(DiscreteLeafSystem):
                 np.random.SeedSequence(self._seed, spawn_key=(_NOISE_STREAM, k))
             )
             tau += rng.normal(0.0, self._repeatability_N, self._m)
-        discrete_state.set_value(
-            self._measured_index, np.clip(tau, self._min_N, self._max_N)
-        )
-        discrete_state.set_value(self._count_index, [k + 1.0])
+        # np.clip's Python wrapper costs more than the two ufuncs it runs;
+        # these give the same values (NaN passes through both).
+        np.maximum(tau, self._min_N, out=tau)
+        np.minimum(tau, self._max_N, out=tau)
+        discrete_state.set_value(self._measured_index, tau)
+        # SetAtIndex: set_value from a list costs ~10x more (issue 6).
+        discrete_state.get_mutable_vector(self._count_index).SetAtIndex(0, k + 1.0)

@@ -14,7 +14,11 @@ control.TWIST_SWAP: A_paper = A @ TWIST_SWAP, and then writes eq. 10 as
 printed.
 """
 
+import math
+
 import numpy as np
+from scipy.linalg.lapack import dgesdd as _dgesdd
+from scipy.linalg.lapack import dsyevd as _dsyevd
 
 from cdpr_drake.control import TWIST_SWAP
 
@@ -39,6 +43,24 @@ def stability_matrix(L_s, A_d, A, A_hat, A_d_hat, L_s_hat, taut=None) -> np.ndar
     treated as absent. With fewer than 6 independent rows left, A⁺ A is
     singular and so is Π.
     """
+    return stability_matrix_from_inverses(
+        L_s,
+        np.linalg.inv(A_d),
+        A,
+        A_hat,
+        A_d_hat,
+        np.linalg.inv(L_s_hat),
+        taut,
+    )
+
+
+def stability_matrix_from_inverses(
+    L_s, A_d_inv, A, A_hat, A_d_hat, L_s_hat_inv, taut=None
+) -> np.ndarray:
+    """stability_matrix with A_d⁻¹ and L̂_s⁻¹ given instead of A_d and L̂_s,
+    for a caller that has them already (the StabilityMonitor: A_d is
+    constant, L̂_s⁻¹ has a closed form, features.interaction_matrix_inverse),
+    which saves two 6×6 inversions per evaluation."""
     A = np.asarray(A, dtype=float)
     A_hat = np.asarray(A_hat, dtype=float)
     if taut is not None:
@@ -48,16 +70,39 @@ def stability_matrix(L_s, A_d, A, A_hat, A_d_hat, L_s_hat, taut=None) -> np.ndar
     A_hat_paper = A_hat @ TWIST_SWAP
     return (
         np.asarray(L_s)
-        @ np.linalg.inv(A_d)
-        @ np.linalg.pinv(A_paper)
+        @ np.asarray(A_d_inv)
+        @ _pinv(A_paper)
         @ A_hat_paper
         @ np.asarray(A_d_hat)
-        @ np.linalg.inv(L_s_hat)
+        @ np.asarray(L_s_hat_inv)
     )  # eq. 10
+
+
+def _pinv(a: np.ndarray) -> np.ndarray:
+    """np.linalg.pinv(a) of a real 2-D array, with its default cut-off: the
+    thin SVD (LAPACK's dgesdd, as numpy's), the singular values ≤ 1e-15 σ_max
+    dropped. Speed (issue 6): LAPACK is called directly, since numpy's
+    wrappers cost more than the 8×6 SVD itself (~100 µs against ~20 µs).
+    Whatever LAPACK cannot do (no convergence, values that are not finite)
+    goes to numpy, for numpy's behaviour and errors."""
+    if a.size == 0:
+        return np.linalg.pinv(a)
+    u, s, vt, info = _dgesdd(a, compute_uv=1, full_matrices=0)
+    if info != 0 or not math.isfinite(s[0]):
+        return np.linalg.pinv(a)
+    large = s > 1e-15 * s[0]  # s[0] is the largest
+    s_inv = np.divide(1.0, s, out=np.zeros_like(s), where=large)
+    return vt.T @ (s_inv[:, np.newaxis] * u.T)
 
 
 def stability_min_eig(Pi) -> float:
     """The smallest eigenvalue of the symmetric part (Π + Πᵀ)/2. "Π > 0"
     (the sufficient condition of Sec. II) holds iff it is positive."""
     Pi = np.asarray(Pi, dtype=float)
-    return float(np.linalg.eigvalsh(0.5 * (Pi + Pi.T))[0])
+    sym = 0.5 * (Pi + Pi.T)
+    # LAPACK's dsyevd directly (numpy's eigvalsh, without its ~10 µs of
+    # wrapper; issue 6); numpy for whatever LAPACK cannot do.
+    w, _, info = _dsyevd(sym, compute_v=0, lower=1)
+    if info != 0 or not np.isfinite(w).all():
+        return float(np.linalg.eigvalsh(sym)[0])
+    return float(w[0])
