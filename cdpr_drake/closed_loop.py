@@ -80,7 +80,7 @@ from cdpr_drake.tda import (
     TensionDistribution,
     tension_distribution,
 )
-from cdpr_drake.winches import Winches
+from cdpr_drake.winches import Winches, add_cable_length_feed
 
 
 class StabilityMonitor(DiscreteLeafSystem):
@@ -439,7 +439,7 @@ def make_diagram(
         builder.Connect(command, fault_systems["winch"].cable_velocity_command_input)
         command = fault_systems["winch"].cable_velocity_command_output
     builder.Connect(command, winches.cable_velocity_command_input)
-    lengths = winches.cable_length_output
+    lengths = add_cable_length_feed(builder, winches)
     if "cable_break" in kinds:
         fault_systems["cable"] = builder.AddNamedSystem(
             "CableBreak", CableBreak(m, scenario.faults)

@@ -43,7 +43,7 @@ from cdpr_drake.visualizer import (
     start_recording,
     write_recording,
 )
-from cdpr_drake.winches import Winches
+from cdpr_drake.winches import Winches, add_cable_length_feed
 
 # The paper's initial pose (Sec. IV-B), ViSP Rxyz Euler angles.
 X_WP0_XYZ = [0.202, 0.118, 0.268]
@@ -164,7 +164,7 @@ def make_plant_demo_diagram(robot: Robot, config: PlantDemoConfig, meshcat=None)
         ),
     )
     builder.Connect(command.get_output_port(), winches.cable_velocity_command_input)
-    builder.Connect(winches.cable_length_output, plant.cable_length_input)
+    builder.Connect(add_cable_length_feed(builder, winches), plant.cable_length_input)
     builder.Connect(plant.tension_output, sensors.tension_true_input)
     period = 1.0 / config.log_rate_hz
     loggers = {

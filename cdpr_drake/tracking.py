@@ -75,7 +75,7 @@ from cdpr_drake.scenario import Models, Scenario, make_models
 from cdpr_drake.sensors import TensionSensors
 from cdpr_drake.streamlog import StreamLogger
 from cdpr_drake.tca import TensionCorrection
-from cdpr_drake.winches import Winches
+from cdpr_drake.winches import Winches, add_cable_length_feed
 
 # --- configuration -----------------------------------------------------------
 
@@ -643,7 +643,7 @@ def make_tracking_diagram(
     b.Connect(jac.cable_velocity_output, adder.get_input_port(0))
     b.Connect(tca.cable_velocity_correction_output, adder.get_input_port(1))
     b.Connect(adder.get_output_port(), winches.cable_velocity_command_input)
-    b.Connect(winches.cable_length_output, plant.cable_length_input)
+    b.Connect(add_cable_length_feed(b, winches), plant.cable_length_input)
     b.Connect(plant.X_WP_output, monitor.X_WP_input)
     b.Connect(estimator.X_WP_hat_output, monitor.X_WP_hat_input)
     b.Connect(mobile.X_WT_output, monitor.X_WT_input)

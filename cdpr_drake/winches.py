@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.primitives import Demultiplexer
 
 from cdpr_drake.errors import ConfigError
 from cdpr_drake.plant import compiled_core
@@ -24,6 +25,8 @@ class Winches(LeafSystem):
     Output ports:
       cable_length (m): unstretched cable lengths l, m.
       cable_velocity (m): cable velocities l̇, m/s.
+      state (2m, or m with T = 0): the state, [l; l̇] or l (see
+        add_cable_length_feed).
 
     Model, with u = clip(l̇_c, ±v_max):
 
@@ -93,7 +96,8 @@ class Winches(LeafSystem):
         x0 = np.zeros(2 * m if self._has_velocity_state else m)
         x0[:m] = l0
         # The model vector is the default state of every new context.
-        self.DeclareContinuousState(BasicVector(x0))
+        state_index = self.DeclareContinuousState(BasicVector(x0))
+        self.state_output = self.DeclareStateOutputPort("state", state_index)
 
         self.cable_velocity_command_input = self.DeclareVectorInputPort(
             "cable_velocity_command", m
@@ -195,6 +199,23 @@ class Winches(LeafSystem):
     def _calc_velocity_from_input(self, context, output):
         u = self.cable_velocity_command_input.Eval(context)
         output.SetFromVector(np.clip(u, -self._v_max, self._v_max))
+
+
+def add_cable_length_feed(builder, winches: Winches):
+    """The port of the winches' lengths l for the cable plant: their state
+    through a C++ Demultiplexer, the same values as cable_length.
+
+    Speed (issue 6): the plant reads l at every derivative evaluation, where
+    a Python output port (cable_length) costs ~4 µs and a C++ one next to
+    nothing; the state output port and the Demultiplexer are both C++."""
+    m = winches.num_cables
+    if winches.time_constant == 0:
+        return winches.state_output  # the state is l itself
+    split = builder.AddNamedSystem(
+        f"{winches.get_name()}_cable_length", Demultiplexer([m, m])
+    )
+    builder.Connect(winches.state_output, split.get_input_port())
+    return split.get_output_port(0)
 
 
 def _is_real(value) -> bool:

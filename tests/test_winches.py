@@ -8,7 +8,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from cdpr_drake.errors import ConfigError
 from cdpr_drake.robot import load_robot
-from cdpr_drake.winches import Winches
+from cdpr_drake.winches import Winches, add_cable_length_feed
 
 
 def _derivatives(winches, x, u):
@@ -174,3 +174,27 @@ def test_config_errors(kwargs, field):
     args.update(kwargs)
     with pytest.raises(ConfigError, match=f"^{field}: "):
         Winches(**args)
+
+
+@pytest.mark.parametrize("T", [0.1, 0.0])
+def test_cable_length_feed_equals_the_length_port(T):
+    """add_cable_length_feed (the C++ path the plant reads) gives exactly
+    cable_length, while the winches move, for both winch models."""
+    m = 3
+    builder = DiagramBuilder()
+    winches = builder.AddNamedSystem(
+        "Winches", Winches(m, 0.5, 5.0, T, initial_lengths=[1.0, 2.0, 3.0])
+    )
+    command = builder.AddSystem(ConstantVectorSource([0.3, -0.2, 0.9]))
+    builder.Connect(command.get_output_port(), winches.cable_velocity_command_input)
+    feed = add_cable_length_feed(builder, winches)
+    builder.ExportOutput(feed, "feed")
+    builder.ExportOutput(winches.cable_length_output, "lengths")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.37)
+    context = simulator.get_context()
+    feed_value = diagram.GetOutputPort("feed").Eval(context)
+    lengths = diagram.GetOutputPort("lengths").Eval(context)
+    assert np.array_equal(feed_value, lengths)
+    assert not np.allclose(lengths, [1.0, 2.0, 3.0])  # they did move
