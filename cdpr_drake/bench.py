@@ -7,7 +7,8 @@
   --duration 8` process (start-up included), timed as a subprocess;
 - E4 with the rendered camera, 8 s, no recording: the loop's real-time
   factor; and the rendered camera's cost per frame (render, detection + PnP);
-- `cdpr-drake reproduce` as a whole process, geometric (rendered with full);
+- `cdpr-drake reproduce` as a whole process, geometric and rendered (not
+  rendered with quick);
 - the floor: one plant derivative evaluation against one of an empty Python
   LeafSystem, both alone in a Simulator, same integrator, same step;
 - the peer: the same plant in MuJoCo (spatial tendons with a spring dead band
@@ -551,9 +552,9 @@ def _verdict(name, value) -> str:
     return f"{'met' if ok else 'NOT met'} (target {op} {bound:g})"
 
 
-def run_benchmarks(repeat: int = 3, full: bool = False, stream=print) -> dict:
+def run_benchmarks(repeat: int = 3, quick: bool = False, stream=print) -> dict:
     """Measures every figure of issue 6 and prints them with the targets.
-    With full, the rendered `reproduce` is timed too (about a minute)."""
+    With quick, the rendered `reproduce` (about 20 s) is not timed."""
     r = {"machine": machine()}
     m = r["machine"]
     v = m["versions"]
@@ -606,12 +607,12 @@ def run_benchmarks(repeat: int = 3, full: bool = False, stream=print) -> dict:
         + _verdict("reproduce_geometric_process_s", t)
     )
     t = None
-    if full:
+    if not quick:
         t = process_time(["reproduce", "--camera", "rendered", "--out", "{tmp}/r"])
     r["reproduce_rendered_process_s"] = t
     stream(
         "`cdpr-drake reproduce --camera rendered` as a process: "
-        + (f"{t:.1f} s: " if t is not None else "not measured (bench --full): ")
+        + (f"{t:.1f} s: " if t is not None else "not measured (bench --quick): ")
         + _verdict("reproduce_rendered_process_s", t)
     )
 

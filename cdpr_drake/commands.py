@@ -143,7 +143,7 @@ def add_all(sub) -> None:
     p.add_argument("--json", default=None, help="also write the figures here")
     p.add_argument("--repeat", type=int, default=3, help="best of this many runs")
     p.add_argument(
-        "--full", action="store_true", help="also time the rendered reproduce (slow)"
+        "--quick", action="store_true", help="skip the rendered reproduce (~20 s)"
     )
     p.set_defaults(func=bench)
 
@@ -225,7 +225,7 @@ def bench(args) -> int:
 
     if args.repeat < 1:
         raise ConfigError(f"--repeat: expected at least 1, got {args.repeat}")
-    results = run_benchmarks(repeat=args.repeat, full=args.full)
+    results = run_benchmarks(repeat=args.repeat, quick=args.quick)
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
     return 0
