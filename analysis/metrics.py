@@ -27,7 +27,12 @@ from cdpr_drake.features import features_from_pose, interaction_matrix, theta_u
 from cdpr_drake.kinematics import jacobian, pose_from_xyz_rxyz_deg
 from cdpr_drake.robot import Robot, RobotConfig, TensionSensorConfig, WinchConfig
 from cdpr_drake.runlog import read_run, write_json
-from cdpr_drake.stability import stability_matrix, stability_min_eig, taut_cables
+from cdpr_drake.stability import (
+    stability_batch,
+    stability_matrix,
+    stability_min_eig,
+    taut_cables,
+)
 
 METRICS_FILE = "metrics.json"
 
@@ -136,6 +141,10 @@ def stability_offline(meta: dict, signals: dict, variant: str = "monitor"):
 
     Rows of cables whose measured tension is below τ_t are removed from A
     and Â (Sec. III).
+
+    Variant "monitor" on logs that hold depth and theta_u_CdC is
+    stability.stability_batch, which is what closed_loop.logged_signals
+    logs (with taut_cables' mask here: an infinite reading is not taut).
     """
     if variant not in ("monitor", "paper"):
         raise ValueError(f"variant: expected 'monitor' or 'paper', got {variant!r}")
@@ -146,6 +155,20 @@ def stability_offline(meta: dict, signals: dict, variant: str = "monitor"):
     nominal_X_PC, true_X_PC = camera_mounts(meta)
     true_robot = robot_from_meta(meta["robot"])
     nominal_robot = robot_from_meta(meta["nominal_robot"])
+    logged_Z_tu = "depth" in signals and "theta_u_CdC" in signals
+    taut = taut_cables(signals["tension_measured"], tau_t)
+    if variant == "monitor" and logged_Z_tu:
+        return stability_batch(
+            true_robot,
+            nominal_robot,
+            true_X_PC,
+            nominal_X_PC,
+            X_WT,
+            X_CdT,
+            tau_t,
+            signals,
+            taut=taut,
+        )
     if variant == "paper":
         true_robot, true_X_PC = nominal_robot, nominal_X_PC
     A_d = adjoint_matrix(true_X_PC)
@@ -153,8 +176,6 @@ def stability_offline(meta: dict, signals: dict, variant: str = "monitor"):
     X_WP = poses(signals["p_WP"], signals["quat_WP"])
     X_WP_hat = poses(signals["p_WP_hat"], signals["quat_WP_hat"])
     s_meas = np.asarray(signals["features"])
-    taut = taut_cables(signals["tension_measured"], tau_t)
-    logged_Z_tu = "depth" in signals and "theta_u_CdC" in signals
     min_eig = np.empty(len(X_WP))
     for k in range(len(X_WP)):
         X_CT = true_X_PC.inverse() @ X_WP[k].inverse() @ X_WT

@@ -15,6 +15,15 @@ instant from the state before that instant, so without these offsets each
 sampled stage would add a whole period of delay. The tension sensors sample
 at the TCA rate and the TCA updates latency/2 after them. The VS and TCA
 outputs are both held, so their sum into the winches is held too.
+
+Stability. The criterion of eq. 10 (Π, and the number of taut cables) is
+not a block of the E-type diagram: `logged_signals` computes it after the
+run from the logged poses, features and tensions, with
+stability.stability_batch. Speed (issue 6): Π is computed after the run from
+the logs in one vectorised pass — it feeds nothing in the loop, and the
+online monitor cost ~13% of the E4 loop. StabilityMonitor, the online form,
+is for the tracking runs (tracking.py), whose failure rule reads Π during
+the run.
 """
 
 import dataclasses
@@ -73,7 +82,11 @@ from cdpr_drake.runlog import (
 )
 from cdpr_drake.scenario import Models, Scenario, make_models
 from cdpr_drake.sensors import TensionSensors
-from cdpr_drake.stability import stability_matrix_from_inverses, stability_min_eig
+from cdpr_drake.stability import (
+    stability_batch,
+    stability_matrix_from_inverses,
+    stability_min_eig,
+)
 from cdpr_drake.tca import TensionCorrection
 from cdpr_drake.tda import (
     TdaLengthCorrection,
@@ -84,7 +97,11 @@ from cdpr_drake.winches import Winches, add_cable_length_feed
 
 
 class StabilityMonitor(DiscreteLeafSystem):
-    """The stability criterion of eq. 10, evaluated online for the logs.
+    """The stability criterion of eq. 10, evaluated online: the tracking
+    runs' (tracking.py), whose failure rule reads Π during the run. The
+    E-type runs compute the same quantities after the run from their logs
+    (stability.stability_batch, in logged_signals): it feeds nothing in
+    their loop, and this block cost ~13% of the E4 loop (issue 6).
 
     Input ports:
       X_WP (RigidTransform): true platform pose (plant).
@@ -101,7 +118,7 @@ class StabilityMonitor(DiscreteLeafSystem):
     the true camera pose, true mount, true robot) and the estimated ones
     (measured features, nominal mount, nominal robot at X̂_WP); rows of cables
     below τ_t are removed from A and Â (paper Sec. III). Computed only when
-    evaluated, i.e. by the logger.
+    evaluated.
     """
 
     def __init__(self, models: Models, scenario: Scenario, moving_tag: bool = False):
@@ -179,7 +196,6 @@ class Handles:
     estimator: PoseEstimator
     # None with tension_management "tda", which has the two below instead.
     tca: TensionCorrection | None
-    monitor: StabilityMonitor
     loggers: dict
     models: Models
     s_desired: np.ndarray
@@ -191,6 +207,8 @@ class Handles:
     # With tension_management "tda": the TDA and its length correction.
     tda: TensionDistribution | None = None
     tda_correction: TdaLengthCorrection | None = None
+    # The scenario built, for what logged_signals computes from the logs.
+    scenario: Scenario | None = None
 
 
 def initial_lengths(scenario: Scenario, robot: Robot) -> np.ndarray:
@@ -400,10 +418,6 @@ def make_diagram(
     adder = builder.AddNamedSystem(
         "VS+TDA" if tda is not None else "VS+TCA", Adder(2, m)
     )
-    monitor = builder.AddNamedSystem(
-        "StabilityMonitor", StabilityMonitor(models, scenario)
-    )
-
     for name in ("features", "depth", "theta_u_CdC", "visible"):
         builder.Connect(features.GetOutputPort(name), law.GetInputPort(name))
     builder.Connect(law.V_C_C_output, adjoint.V_C_C_input)
@@ -447,11 +461,6 @@ def make_diagram(
         builder.Connect(lengths, fault_systems["cable"].cable_length_input)
         lengths = fault_systems["cable"].cable_length_output
     builder.Connect(lengths, plant.cable_length_input)
-    builder.Connect(plant.X_WP_output, monitor.X_WP_input)
-    builder.Connect(estimator.X_WP_hat_output, monitor.X_WP_hat_input)
-    for name in ("features", "depth", "theta_u_CdC"):
-        builder.Connect(features.GetOutputPort(name), monitor.GetInputPort(name))
-    builder.Connect(tension_measured, monitor.tension_measured_input)
 
     period = scenario.log_period
     log = {
@@ -470,7 +479,6 @@ def make_diagram(
         "theta_u_CdC": features.theta_u_output,
         "image_point": features.image_point_output,
         "target_visible": features.visible_output,
-        "stability": monitor.stability_output,
     }
     if tda is not None:
         log["tension_desired"] = tda.tension_desired_output
@@ -504,7 +512,6 @@ def make_diagram(
         law=law,
         estimator=estimator,
         tca=tca,
-        monitor=monitor,
         loggers=loggers,
         models=models,
         s_desired=s_star,
@@ -513,6 +520,7 @@ def make_diagram(
         camera_video=camera_video,
         tda=tda,
         tda_correction=tda_correction,
+        scenario=scenario,
     )
     return diagram, handles
 
@@ -638,6 +646,12 @@ class _Ending:
 
 
 def logged_signals(handles: Handles, root_context, s_desired) -> dict:
+    """The signals of signals.npz from the loggers. stability_min_eig and
+    n_taut (eq. 10, as StabilityMonitor) are computed here from the logged
+    poses, features and readings, in one vectorised pass
+    (stability.stability_batch). Speed (issue 6): Π is computed after the run
+    from the logs in one vectorised pass — it feeds nothing in the loop, and
+    the online monitor cost ~13% of the E4 loop."""
     from cdpr_drake.plant_demo import state_signals
 
     logs = {k: v.FindLog(root_context) for k, v in handles.loggers.items()}
@@ -646,11 +660,19 @@ def logged_signals(handles: Handles, root_context, s_desired) -> dict:
     n = len(signals["t"])
     for name, log in logs.items():
         signals[name] = log.data().T[:n]
-    stability = signals.pop("stability")
-    signals["stability_min_eig"] = stability[:, 0]
-    signals["n_taut"] = stability[:, 1].astype(int)
     signals["target_visible"] = signals["target_visible"][:, 0] > 0.5
     signals["depth"] = signals["depth"][:, 0]
+    models, camera = handles.models, handles.scenario.camera
+    signals["stability_min_eig"], signals["n_taut"] = stability_batch(
+        models.true_robot,
+        models.nominal_robot,
+        models.true_X_PC,
+        models.nominal_X_PC,
+        camera.X_WT_transform(),
+        camera.X_CdT_transform(),
+        handles.scenario.tca.tau_threshold_N,
+        signals,
+    )
     signals["features_desired"] = np.asarray(s_desired)
     return signals
 

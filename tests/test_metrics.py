@@ -15,6 +15,7 @@ from analysis.metrics import (
     measured_depth_theta_u,
     metrics_from_signals,
     pose_errors,
+    poses,
     recovery_time,
     robot_from_meta,
     segment_distance,
@@ -22,7 +23,7 @@ from analysis.metrics import (
     taut_count,
     write_metrics,
 )
-from cdpr_drake.closed_loop import run
+from cdpr_drake.closed_loop import StabilityMonitor, run
 from cdpr_drake.control import rotation_from_theta_u
 from cdpr_drake.features import features_from_pose
 from cdpr_drake.kinematics import pose_from_xyz_rxyz_deg
@@ -145,6 +146,24 @@ def test_offline_stability_agrees_with_the_online_monitor(short_run):
     min_eig, n_taut = stability_offline(meta, s)
     np.testing.assert_allclose(min_eig, s["stability_min_eig"], atol=1e-9)
     np.testing.assert_array_equal(n_taut, s["n_taut"])
+    # The logged criterion is computed from the logs after the run (issue 6),
+    # so check against the online monitor itself, sample by sample.
+    scenario = load_scenario("E4", ["duration_s=1.5", "record=false"])
+    monitor = StabilityMonitor(make_models(scenario), scenario)
+    X_WP, X_WP_hat = (
+        poses(s["p_WP"], s["quat_WP"]),
+        poses(s["p_WP_hat"], s["quat_WP_hat"]),
+    )
+    for k in range(len(X_WP)):
+        ref = monitor.criterion(
+            X_WP[k],
+            X_WP_hat[k],
+            s["features"][k],
+            float(s["depth"][k]),
+            s["theta_u_CdC"][k],
+            s["tension_measured"][k],
+        )
+        assert min_eig[k] == pytest.approx(ref[0], abs=1e-9) and n_taut[k] == ref[1]
     # The run is not trivial: slack cables and both signs of λ_min.
     assert n_taut.min() < 8
     assert (min_eig > 0).any() and (min_eig <= 0).any()
