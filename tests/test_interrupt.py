@@ -35,7 +35,9 @@ def _start(out: Path):
             "E4",
             "--no-record",
             "--duration",
-            "60",
+            # Far more than the ~2 s of wall time before the signal can reach
+            # at 25-30x real time.
+            "600",
             "--out",
             str(out),
         ],
@@ -99,8 +101,8 @@ def test_an_interrupted_run_keeps_its_signals(interrupted, name):
     assert name in meta["failure"]
     t = signals["t"]
     # Simulated for a while (at least what was simulated before the signal),
-    # nowhere near the 60 s asked for, and logged up to the interruption.
-    assert 0.5 < meta["sim_time_s"] < 50.0
+    # nowhere near the 600 s asked for, and logged up to the interruption.
+    assert 0.5 < meta["sim_time_s"] < 500.0
     assert t[0] == 0.0
     assert meta["sim_time_s"] - 0.04 - 1e-9 <= t[-1] <= meta["sim_time_s"] + 1e-9
     np.testing.assert_allclose(np.diff(t), 0.04, atol=1e-9)
