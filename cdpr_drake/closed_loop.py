@@ -645,6 +645,23 @@ class _Ending:
         return EventStatus.Failed(self.diagram, message)
 
 
+def stability_signals(models: Models, scenario: Scenario, signals: dict, **kw):
+    """(min_eig (N,), n_taut (N,)) of Π at every logged sample:
+    stability.stability_batch with the scenario's camera and τ_t."""
+    camera = scenario.camera
+    return stability_batch(
+        models.true_robot,
+        models.nominal_robot,
+        models.true_X_PC,
+        models.nominal_X_PC,
+        camera.X_WT_transform(),
+        camera.X_CdT_transform(),
+        scenario.tca.tau_threshold_N,
+        signals,
+        **kw,
+    )
+
+
 def logged_signals(handles: Handles, root_context, s_desired) -> dict:
     """The signals of signals.npz from the loggers. stability_min_eig and
     n_taut (eq. 10, as StabilityMonitor) are computed here from the logged
@@ -662,16 +679,8 @@ def logged_signals(handles: Handles, root_context, s_desired) -> dict:
         signals[name] = log.data().T[:n]
     signals["target_visible"] = signals["target_visible"][:, 0] > 0.5
     signals["depth"] = signals["depth"][:, 0]
-    models, camera = handles.models, handles.scenario.camera
-    signals["stability_min_eig"], signals["n_taut"] = stability_batch(
-        models.true_robot,
-        models.nominal_robot,
-        models.true_X_PC,
-        models.nominal_X_PC,
-        camera.X_WT_transform(),
-        camera.X_CdT_transform(),
-        handles.scenario.tca.tau_threshold_N,
-        signals,
+    signals["stability_min_eig"], signals["n_taut"] = stability_signals(
+        handles.models, handles.scenario, signals
     )
     signals["features_desired"] = np.asarray(s_desired)
     return signals

@@ -8,28 +8,13 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from cdpr_drake import features
-from cdpr_drake.closed_loop import StabilityMonitor, simulate
+from cdpr_drake.closed_loop import StabilityMonitor, simulate, stability_signals
 from cdpr_drake.control import _rotation_rows_from_quaternion
 from cdpr_drake.scenario import load_scenario, make_models
-from cdpr_drake.stability import _pinv, _pinv_masked, stability_batch
+from cdpr_drake.stability import _pinv, _pinv_masked
 
 RNG = np.random.default_rng(6)
 OVERRIDES = ["duration_s=3", "camera.mode=geometric", "record=false"]
-
-
-def _batch(models, scenario, signals, **kw):
-    camera = scenario.camera
-    return stability_batch(
-        models.true_robot,
-        models.nominal_robot,
-        models.true_X_PC,
-        models.nominal_X_PC,
-        camera.X_WT_transform(),
-        camera.X_CdT_transform(),
-        scenario.tca.tau_threshold_N,
-        signals,
-        **kw,
-    )
 
 
 def _monitor(models, scenario, signals):
@@ -79,7 +64,7 @@ def test_a_run_logs_the_criterion(e4_run):
 def test_batch_matches_the_monitor_on_a_real_run(e4_run):
     scenario, models, s = e4_run
     ref_eig, ref_taut = _monitor(models, scenario, s)
-    min_eig, n_taut = _batch(models, scenario, s)
+    min_eig, n_taut = stability_signals(models, scenario, s)
     np.testing.assert_array_equal(n_taut, ref_taut)
     np.testing.assert_allclose(min_eig, ref_eig, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(s["n_taut"], ref_taut)  # what the run logged
@@ -128,7 +113,7 @@ def test_batch_matches_the_monitor_on_random_and_edge_inputs():
     models = make_models(scenario)
     s = _random_samples(scenario, models, 60)
     ref_eig, ref_taut = _monitor(models, scenario, s)
-    min_eig, n_taut = _batch(models, scenario, s)
+    min_eig, n_taut = stability_signals(models, scenario, s)
     np.testing.assert_array_equal(n_taut, ref_taut)
     assert set(ref_taut) == set(range(9))  # every count of taut cables
     np.testing.assert_allclose(min_eig, ref_eig, rtol=0, atol=1e-9)
@@ -140,12 +125,12 @@ def test_batch_gives_nan_where_the_monitor_cannot_compute():
     s = _random_samples(scenario, models, 10)
     s["p_WP"][2] = np.nan
     s["depth"][7] = 0.0
-    min_eig, n_taut = _batch(models, scenario, s)
+    min_eig, n_taut = stability_signals(models, scenario, s)
     good = np.ones(10, dtype=bool)
     good[[2, 7]] = False
     assert np.isnan(min_eig[~good]).all() and np.isfinite(min_eig[good]).all()
     empty = {k: v[:0] for k, v in s.items()}
-    min_eig, n_taut = _batch(models, scenario, empty)
+    min_eig, n_taut = stability_signals(models, scenario, empty)
     assert min_eig.shape == (0,) and n_taut.shape == (0,)
 
 
