@@ -76,6 +76,7 @@ from cdpr_drake.robot import Robot
 from cdpr_drake.runlog import (
     RunDirectory,
     advance,
+    interrupt_reason,
     interrupt_signal,
     signals_ignored,
     sigterm_interrupts,
@@ -713,11 +714,7 @@ def simulate(scenario: Scenario, meshcat=None, label=None, models=None, out_dir=
         wall = advance(simulator, scenario.duration_s, label or scenario.experiment)
     except KeyboardInterrupt as e:
         status, extra["signal"] = "interrupted", interrupt_signal(e)
-        failure = (
-            "terminated by SIGTERM"
-            if extra["signal"] == "SIGTERM"
-            else "interrupted by the user (SIGINT)"
-        )
+        failure = interrupt_reason(extra["signal"])
     except Exception as e:  # a failed run keeps its logs, whatever failed
         status = "failed"
         failure = ending.failure or " ".join(str(e).split()) or type(e).__name__

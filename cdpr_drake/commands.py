@@ -206,7 +206,7 @@ def plant_demo(args) -> int:
         + (f" at {rtf:.1f}x real time" if rtf else "")
         + f" -> {run_dir.path}"
     )
-    return 0 if meta["status"] == "ok" else 1
+    return _exit_status(meta)
 
 
 def sweep(args) -> int:

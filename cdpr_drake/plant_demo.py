@@ -35,7 +35,14 @@ from cdpr_drake.kinematics import (
 )
 from cdpr_drake.plant import CablePlant
 from cdpr_drake.robot import Robot, load_robot
-from cdpr_drake.runlog import RunDirectory, advance
+from cdpr_drake.runlog import (
+    RunDirectory,
+    advance,
+    interrupt_reason,
+    interrupt_signal,
+    signals_ignored,
+    sigterm_interrupts,
+)
 from cdpr_drake.sensors import TensionSensors
 from cdpr_drake.visualizer import (
     add_visualizer,
@@ -221,30 +228,36 @@ def run(config: PlantDemoConfig, out, meshcat=None) -> RunDirectory:
     h["plant"].set_state(
         h["plant"].GetMyMutableContextFromRoot(context), initial_pose()
     )
-    status, failure, wall = "ok", None, 0.0
+    status, failure, wall, extra = "ok", None, 0.0, {}
+    # As `run`: SIGTERM is handled as Ctrl-C while the run lasts, meta says
+    # which signal, and the final writes ignore both.
     try:
-        simulator.Initialize()
-        wall = advance(simulator, config.duration_s, "plant-demo")
-    except KeyboardInterrupt:
-        status, failure = "interrupted", "interrupted by the user"
+        with sigterm_interrupts():
+            simulator.Initialize()
+            wall = advance(simulator, config.duration_s, "plant-demo")
+    except KeyboardInterrupt as e:
+        status, extra["signal"] = "interrupted", interrupt_signal(e)
+        failure = interrupt_reason(extra["signal"])
     except RuntimeError as e:
         status, failure = "failed", " ".join(str(e).split())
     finally:
-        signals = logged_signals(h["loggers"], context)
-        run_dir.write_signals(signals)
-        if config.record:
-            write_recording(meshcat, run_dir.path / "recording.html")
-        sim_time = context.get_time()
-        run_dir.finish(
-            status,
-            failure,
-            sim_time_s=sim_time,
-            wall_time_s=wall,
-            real_time_factor=sim_time / wall if wall > 0 else None,
-            num_derivative_evaluations=(
-                simulator.get_integrator().get_num_derivative_evaluations()
-            ),
-        )
+        with signals_ignored():
+            signals = logged_signals(h["loggers"], context)
+            run_dir.write_signals(signals)
+            if config.record:
+                write_recording(meshcat, run_dir.path / "recording.html")
+            sim_time = context.get_time()
+            run_dir.finish(
+                status,
+                failure,
+                sim_time_s=sim_time,
+                wall_time_s=wall,
+                real_time_factor=sim_time / wall if wall > 0 else None,
+                num_derivative_evaluations=(
+                    simulator.get_integrator().get_num_derivative_evaluations()
+                ),
+                **extra,
+            )
     return run_dir
 
 

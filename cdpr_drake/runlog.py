@@ -175,6 +175,13 @@ def interrupt_signal(e: BaseException) -> str:
     return "SIGTERM" if isinstance(e, Terminated) else "SIGINT"
 
 
+def interrupt_reason(signal_name: str) -> str:
+    """meta.json's failure text of a run ended by SIGINT or SIGTERM."""
+    if signal_name == "SIGTERM":
+        return "terminated by SIGTERM"
+    return "interrupted by the user (SIGINT)"
+
+
 @contextlib.contextmanager
 def sigterm_interrupts():
     """Within the block, SIGTERM raises Terminated (a KeyboardInterrupt);

@@ -66,6 +66,7 @@ from cdpr_drake.plant import CablePlant
 from cdpr_drake.runlog import (
     RunDirectory,
     advance,
+    interrupt_reason,
     interrupt_signal,
     signals_ignored,
     sigterm_interrupts,
@@ -942,11 +943,7 @@ def simulate_tracking(scenario: TrackingScenario, out=None, models=None, label=N
         advance(simulator, scenario.duration_s, label or "tracking", chunks=1000)
     except KeyboardInterrupt as e:
         status, extra["signal"] = "interrupted", interrupt_signal(e)
-        failure = (
-            "terminated by SIGTERM"
-            if extra["signal"] == "SIGTERM"
-            else "interrupted by the user (SIGINT)"
-        )
+        failure = interrupt_reason(extra["signal"])
     except Exception as e:  # a failed run keeps its laps and chunks
         status = "failed"
         failure = ending.failure or " ".join(str(e).split()) or type(e).__name__

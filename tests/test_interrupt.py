@@ -123,3 +123,36 @@ def test_atomic_write_leaves_the_old_file_on_failure(tmp_path):
         write_json(path, {"status": Unserialisable()})
     assert json.loads(path.read_text()) == {"status": "running"}
     assert [p.name for p in tmp_path.iterdir()] == ["meta.json"]
+
+
+@pytest.mark.parametrize("name", list(SIGNALS))
+def test_an_interrupted_plant_demo_says_so_and_exits_like_run(tmp_path, name):
+    """plant-demo ends an interrupt as `run` does: exit 130/143, meta.json
+    "interrupted" with the signal, the signals logged so far kept."""
+    out = tmp_path / "demo"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "cdpr_drake", "plant-demo", "--no-record"]
+        + ["--no-plot", "--duration", "100000", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_default_signals,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])},
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        meta = _meta_if_any(out)
+        if meta is not None and "robot" in meta:
+            break
+        time.sleep(0.05)
+    time.sleep(1.0)
+    process.send_signal(SIGNALS[name][0])
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == SIGNALS[name][1], stderr
+    assert "Traceback" not in stderr
+    meta, signals = read_run(out)
+    assert meta["status"] == "interrupted"
+    assert meta["signal"] == name
+    assert name in meta["failure"]
+    assert 0.0 < meta["sim_time_s"] < 100000.0
+    assert len(signals["t"]) > 10
