@@ -764,12 +764,8 @@ def run(scenario: Scenario, out, meshcat=None) -> RunDirectory:
 def _run_into(run_dir: RunDirectory, scenario: Scenario, models, meshcat) -> None:
     try:
         run_dir.meta.update(
-            robot=models.true_robot.to_meta(),
-            nominal_robot=models.nominal_robot.to_meta(),
+            **models.to_meta(),
             gravity=GRAVITY_W.tolist(),
-            # 4×4 matrices: what analysis needs to redo eq. 10 offline.
-            true_X_PC=models.true_X_PC.GetAsMatrix4().tolist(),
-            nominal_X_PC=models.nominal_X_PC.GetAsMatrix4().tolist(),
             model_error_samples={
                 k: np.asarray(v).tolist() for k, v in models.samples.items()
             },

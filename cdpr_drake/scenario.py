@@ -494,6 +494,16 @@ class Models:
     true_X_PC: RigidTransform
     samples: dict
 
+    def to_meta(self) -> dict:
+        """The meta.json fields of both models: the robots, and the camera
+        mounts as 4×4 matrices (what analysis needs to redo eq. 10 offline)."""
+        return dict(
+            robot=self.true_robot.to_meta(),
+            nominal_robot=self.nominal_robot.to_meta(),
+            true_X_PC=self.true_X_PC.GetAsMatrix4().tolist(),
+            nominal_X_PC=self.nominal_X_PC.GetAsMatrix4().tolist(),
+        )
+
 
 def make_models(scenario: Scenario) -> Models:
     nominal = load_robot(scenario.robot)

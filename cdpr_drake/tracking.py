@@ -1004,13 +1004,7 @@ def run_tracking(scenario: TrackingScenario, out) -> dict:
     run_dir = RunDirectory(out, "tracking", scenario.to_dict(), scenario.seed)
     with sigterm_interrupts():
         try:
-            run_dir.meta.update(
-                robot=models.true_robot.to_meta(),
-                nominal_robot=models.nominal_robot.to_meta(),
-                gravity=GRAVITY_W.tolist(),
-                true_X_PC=models.true_X_PC.GetAsMatrix4().tolist(),
-                nominal_X_PC=models.nominal_X_PC.GetAsMatrix4().tolist(),
-            )
+            run_dir.meta.update(**models.to_meta(), gravity=GRAVITY_W.tolist())
             run_dir.write_meta()
             metrics, _ = simulate_tracking(scenario, out=run_dir.path, models=models)
         except BaseException as e:
