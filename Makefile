@@ -9,9 +9,9 @@ STAMP := $(VENV)/.installed
 
 venv: $(STAMP)
 
-# The C core (cdpr_drake/_cable_core.c) is compiled in place by the editable
+# The C core (cdpr_drake/systems/cable_core.c) is compiled in place by the editable
 # install, so an edit to it reinstalls too.
-$(STAMP): pyproject.toml cdpr_drake/_cable_core.c
+$(STAMP): pyproject.toml cdpr_drake/systems/cable_core.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
@@ -36,4 +36,4 @@ format: venv
 	$(BIN)/ruff check --fix .
 
 clean:
-	rm -rf $(VENV) runs bench.json cdpr_drake/_cable_core*.so
+	rm -rf $(VENV) runs bench.json cdpr_drake/systems/cable_core*.so

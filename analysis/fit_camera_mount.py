@@ -44,16 +44,16 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from scipy.optimize import least_squares
 
-from cdpr_drake.camera import CameraConfig, project_tag_corners, tag_in_view
-from cdpr_drake.features import (
+from cdpr_drake.model.camera import CameraConfig, project_tag_corners, tag_in_view
+from cdpr_drake.model.features import (
     features_from_pose,
     interaction_matrix_inverse,
     skew,
     theta_u,
 )
-from cdpr_drake.kinematics import pose_from_xyz_rxyz_deg, xyz_rxyz_deg_from_pose
+from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg, xyz_rxyz_deg_from_pose
 
-# Paper Sec. IV (DESIGN.md section 4).
+# Paper Sec. IV (docs/design.md, section 4).
 X_WP0 = pose_from_xyz_rxyz_deg([0.202, 0.118, 0.268], [-18, 10, 4])
 X_WPd = pose_from_xyz_rxyz_deg([-0.11, -0.20, 0.366], [13, -20, 33])
 X_CT0 = pose_from_xyz_rxyz_deg([0.1, -0.05, 0.26], [165, 10, 179])

@@ -2,12 +2,13 @@
 (meta.json + signals.npz), as the paper computed its stability analysis
 (Sec. IV-C): nothing here reruns the simulation.
 
-- `stability_offline`: Π of eq. 10 with the slack rows removed (DESIGN.md §3),
-  from the logged true pose, estimated pose, measured features and measured
-  tensions, with the true and nominal robots and camera mounts rebuilt from
-  meta.json. It is the online `StabilityMonitor` recomputed from the logs, so
-  the two agree (tests/test_metrics.py).
-- `compute_metrics(run_dir)` → the fields of metrics.json (issue 5);
+- `stability_offline`: Π of eq. 10 with the slack rows removed
+  (docs/design.md, section 3), from the logged true pose, estimated pose,
+  measured features and measured tensions, with the true and nominal robots
+  and camera mounts rebuilt from meta.json. It is the online
+  `StabilityMonitor` recomputed from the logs, so the two agree
+  (tests/analysis/test_metrics.py).
+- `compute_metrics(run_dir)` → the fields of metrics.json;
   `write_metrics(run_dir)` writes it.
 
 Time conventions. Every signal is sampled at the log times t_k and is taken
@@ -22,17 +23,18 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from cdpr_drake.control import adjoint_matrix, rotation_from_theta_u
-from cdpr_drake.features import features_from_pose, interaction_matrix, theta_u
-from cdpr_drake.kinematics import jacobian, pose_from_xyz_rxyz_deg
-from cdpr_drake.robot import Robot, RobotConfig, TensionSensorConfig, WinchConfig
-from cdpr_drake.runlog import read_run, write_json
-from cdpr_drake.stability import (
+from cdpr_drake.common.files import write_json
+from cdpr_drake.model.control import adjoint_matrix, rotation_from_theta_u
+from cdpr_drake.model.features import features_from_pose, interaction_matrix, theta_u
+from cdpr_drake.model.kinematics import jacobian, pose_from_xyz_rxyz_deg
+from cdpr_drake.model.robot import Robot, RobotConfig, TensionSensorConfig, WinchConfig
+from cdpr_drake.model.stability import (
     stability_batch,
     stability_matrix,
     stability_min_eig,
     taut_cables,
 )
+from cdpr_drake.simulation.run_dir import read_run
 
 METRICS_FILE = "metrics.json"
 
@@ -287,7 +289,7 @@ def convergence(t, e_norm, visible, tolerance: float, hold_s: float):
 # --- one run ------------------------------------------------------------------------
 
 
-# The fields of a run's metrics.json (issue 5's list, plus the peak tension).
+# The fields of a run's metrics.json (the reproduction's list, plus the peak tension).
 METRIC_FIELDS = frozenset(
     {
         "slack_recovery_time_s",
@@ -308,7 +310,7 @@ METRIC_FIELDS = frozenset(
 
 
 def compute_metrics(run_dir, stability=None) -> dict:
-    """The metrics.json fields of a run directory (issue 5). `stability`, if
+    """The metrics.json fields of a run directory. `stability`, if
     given, is a precomputed (min_eig, n_taut) pair from stability_offline."""
     meta, s = read_run(run_dir)
     return metrics_from_signals(meta, s, stability)

@@ -9,7 +9,7 @@ matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from cdpr_drake.runlog import read_run  # noqa: E402
+from cdpr_drake.simulation.run_dir import read_run
 
 
 def save(fig, path_without_suffix: Path) -> list[Path]:

@@ -1,5 +1,5 @@
 """Reproduce the paper's experiments E1–E6 (Zake et al. 2021, Sec. IV-B/C)
-and compare the simulation with what the paper measured (DESIGN.md §5).
+and compare the simulation with what the paper measured (docs/design.md, section 5).
 
 `reproduce(out)` runs E1–E6 in parallel over the cores (closed_loop.run,
 geometric camera by default, no Meshcat recording), then writes into `out`:
@@ -16,10 +16,6 @@ counts as agreeing. The bands are set from the paper's wording, not from the
 simulation's results: "about X" is X/2 to 2X, an ordering is an ordering.
 """
 
-import concurrent.futures
-import multiprocessing
-import os
-import sys
 import time
 from pathlib import Path
 
@@ -27,95 +23,14 @@ import numpy as np
 
 from analysis import figures
 from analysis.metrics import metrics_from_signals, stability_offline
-from cdpr_drake.runlog import Progress, read_run, write_json
+from analysis.runs import run_all, scenario_overrides
+from cdpr_drake.common.files import write_json
+from cdpr_drake.simulation.run_dir import read_run
 
 EXPERIMENTS = figures.EXPERIMENTS
 SLACK_CABLES = (1, 2)  # lengthened at the initial pose (Sec. IV-B)
 WITH_TCA = ("E2", "E4", "E6")  # the others are VS alone
 TRANSFER_CABLES = (5, 6)  # where the slack goes in E3/E5 (Fig. 6c, 6d)
-
-
-# --- running -----------------------------------------------------------------------
-
-
-class _NotATerminal:
-    """A worker's stderr as a pipe would be, so that Progress stays silent
-    there: several workers' bars would overwrite each other's line."""
-
-    def __init__(self, stream):
-        self._stream = stream
-
-    def isatty(self) -> bool:
-        return False
-
-    def __getattr__(self, name):
-        return getattr(self._stream, name)
-
-
-def _quiet_worker() -> None:
-    sys.stderr = _NotATerminal(sys.stderr)
-
-
-def run_experiment(name: str, out, overrides=()) -> dict:
-    """Simulates one experiment into out/name; returns its meta.json."""
-    from cdpr_drake.closed_loop import run
-    from cdpr_drake.scenario import load_scenario
-
-    scenario = load_scenario(name, list(overrides))
-    try:
-        run_dir = run(scenario, Path(out) / name, meshcat=None)
-    except Exception as e:  # the run directory says so too
-        return {"experiment": name, "status": "failed", "failure": str(e)}
-    return run_dir.meta
-
-
-def scenario_overrides(camera="geometric", duration=None, overrides=()) -> list:
-    """The `--set` overrides of a reproduce command line."""
-    extra = [f"camera.mode={camera}", "record=false"]
-    if duration is not None:
-        extra.append(f"duration_s={duration}")
-    return extra + list(overrides)
-
-
-def run_all(out, experiments=EXPERIMENTS, overrides=(), jobs=None, extra=None) -> dict:
-    """Runs the experiments, `jobs` at a time (default: one per core), with
-    `overrides` plus `extra[name]` for each. Returns {name: meta}. With one
-    job the runs share this process and each shows its own progress bar;
-    with more, one bar follows the finished runs."""
-    from cdpr_drake.scenario import load_scenario
-
-    extra = extra or {}
-    overrides_of = {n: list(overrides) + list(extra.get(n, ())) for n in experiments}
-    # A bad override fails here, once, not in a worker.
-    durations = {n: load_scenario(n, overrides_of[n]).duration_s for n in experiments}
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(experiments)))
-    metas = {}
-    if jobs == 1:
-        for name in experiments:
-            metas[name] = run_experiment(name, out, overrides_of[name])
-        return metas
-    # The bar counts the simulated seconds of the finished runs.
-    bar = Progress(sum(durations.values()), f"{len(experiments)} runs, {jobs} cores")
-    bar.update(0.0)
-    done = 0.0
-    # spawn, not fork: a forked child would inherit Drake's and BLAS's threads.
-    context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(
-        jobs, mp_context=context, initializer=_quiet_worker
-    ) as pool:
-        futures = {
-            pool.submit(run_experiment, name, out, tuple(overrides_of[name])): name
-            for name in experiments
-        }
-        for future in concurrent.futures.as_completed(futures):
-            name = futures[future]
-            metas[name] = future.result()
-            done += durations[name]
-            bar.update(done)
-    bar.close()
-    return {name: metas[name] for name in experiments}
 
 
 # --- the paper's findings as data ---------------------------------------------------
@@ -362,7 +277,7 @@ for _name in ("E1", "E2", "E4", "E6"):
             "slack, leaving 4 taut cables (rank A < 6); near recovery the taut "
             "six-cable set can be near-singular (E4 at 0.84-1.2 s: {2,3,4,6,7,8}, "
             "cond(A) 300-1000) and the pose-estimation error makes Π indefinite. "
-            "DESIGN.md §4 saw the same with this model; the paper reports no loss, "
+            "a first check of this model saw the same; the paper reports no loss, "
             "and the paper does not say enough about its start to tell why",
         )
     )

@@ -1,5 +1,5 @@
 """TCA against the TDA-based length correction against none, on the slack
-experiments (issue 7): the side-by-side table of the reproduce report.
+experiments: the side-by-side table of the reproduce report.
 
 The slack experiments come in pairs that differ only in their tension
 management (E3/E4: 4 cm, E5/E6: 8 cm; E3 and E5 are E4 and E6 without
@@ -13,7 +13,8 @@ from the runs (analysis.metrics); nothing is hard-coded.
 from pathlib import Path
 
 from analysis.metrics import metrics_from_signals, stability_offline
-from cdpr_drake.runlog import read_run, write_json
+from cdpr_drake.common.files import write_json
+from cdpr_drake.simulation.run_dir import read_run
 
 MODES = ("none", "tca", "tda")
 PAIRS = (("E4", "E3", "4 cm"), ("E6", "E5", "8 cm"))  # (run, its "none" twin)
@@ -22,14 +23,14 @@ FOLDER = "tension_management"
 
 def mode_overrides(mode: str) -> list[str]:
     """The overrides that give `mode` on an experiment with TCA."""
-    from cdpr_drake.commands import tension_management_overrides
+    from cdpr_drake.model.scenario import tension_management_overrides
 
     return tension_management_overrides(mode)
 
 
 def run_comparison(out, overrides=(), jobs=None) -> dict:
     """Runs E4 and E6 under each mode. Returns {mode: {name: meta}}."""
-    from analysis.reproduce import run_all
+    from analysis.runs import run_all
 
     names = tuple(name for name, _, _ in PAIRS)
     return {

@@ -6,7 +6,7 @@ Bad input (a ConfigError) becomes one line on stderr and exit status 2.
 import argparse
 import sys
 
-from cdpr_drake.errors import ConfigError
+from cdpr_drake.common.errors import ConfigError
 
 
 class _Parser(argparse.ArgumentParser):

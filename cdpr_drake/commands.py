@@ -5,7 +5,7 @@ import math
 import sys
 from pathlib import Path
 
-from cdpr_drake.errors import ConfigError
+from cdpr_drake.common.errors import ConfigError
 
 
 def add_all(sub) -> None:
@@ -137,9 +137,7 @@ def add_all(sub) -> None:
     )
     p.set_defaults(func=sweep)
 
-    p = sub.add_parser(
-        "bench", help="measure the speed figures of issue 6 against their targets"
-    )
+    p = sub.add_parser("bench", help="measure the speed figures against their targets")
     p.add_argument("--json", default=None, help="also write the figures here")
     p.add_argument("--repeat", type=int, default=3, help="best of this many runs")
     p.add_argument(
@@ -155,7 +153,7 @@ def _positive(value, field):
 
 def _exit_status(outcome: dict) -> int:
     """0 for an ok run, 1 for a failed one, 130/143 for SIGINT/SIGTERM."""
-    from cdpr_drake.runlog import EXIT_STATUS
+    from cdpr_drake.simulation.harness import EXIT_STATUS
 
     if outcome["status"] == "interrupted":
         return EXIT_STATUS[outcome.get("signal", "SIGINT")]
@@ -164,15 +162,16 @@ def _exit_status(outcome: dict) -> int:
 
 def _interrupted(e: KeyboardInterrupt) -> int:
     """A Ctrl-C or SIGTERM that came before the simulation loop."""
-    from cdpr_drake.runlog import EXIT_STATUS, interrupt_signal
+    from cdpr_drake.simulation.harness import EXIT_STATUS, interrupt_signal
 
     print(f"cdpr-drake: interrupted ({interrupt_signal(e)})", file=sys.stderr)
     return EXIT_STATUS[interrupt_signal(e)]
 
 
 def plant_demo(args) -> int:
-    from cdpr_drake.plant_demo import PlantDemoConfig, run
-    from cdpr_drake.scenario import load_robot_checked
+    from cdpr_drake.assembly.plant_demo import PlantDemoConfig
+    from cdpr_drake.model.scenario import load_robot_checked
+    from cdpr_drake.simulation.plant_demo import run
 
     _positive(args.duration, "--duration")
     _positive(args.log_rate, "--log-rate")
@@ -187,7 +186,7 @@ def plant_demo(args) -> int:
         config.duration_s = args.duration
     meshcat = None
     if args.meshcat:
-        from cdpr_drake.visualizer import make_meshcat
+        from cdpr_drake.systems.visualizer import make_meshcat
 
         meshcat = make_meshcat()
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
@@ -210,7 +209,7 @@ def plant_demo(args) -> int:
 
 
 def sweep(args) -> int:
-    from cdpr_drake.sweep import load_spec, sweep
+    from analysis.sweep import load_spec, sweep
 
     spec = load_spec(args.spec)
     out = Path(args.out or f"runs/sweeps/{spec.name}")
@@ -221,7 +220,7 @@ def sweep(args) -> int:
 
 
 def bench(args) -> int:
-    from cdpr_drake.bench import run_benchmarks
+    from analysis.bench import run_benchmarks
 
     if args.repeat < 1:
         raise ConfigError(f"--repeat: expected at least 1, got {args.repeat}")
@@ -233,7 +232,7 @@ def bench(args) -> int:
 
 def scenario_from_args(args):
     """The scenario a `run` command line asks for, overrides applied."""
-    from cdpr_drake.scenario import load_scenario
+    from cdpr_drake.model.scenario import load_scenario
 
     source = args.scenario_file or args.experiment or "E4"
     if args.scenario_file and args.experiment:
@@ -253,6 +252,8 @@ def scenario_from_args(args):
         overrides.append(f"seed={args.seed}")
     if args.tca is not None:
         overrides.append(f"tca.enabled={'true' if args.tca else 'false'}")
+    from cdpr_drake.model.scenario import tension_management_overrides
+
     overrides += tension_management_overrides(args.tension_management)
     if args.no_record:
         overrides.append("record=false")
@@ -268,24 +269,14 @@ def _add_tension_management(p) -> None:
     )
 
 
-def tension_management_overrides(mode) -> list[str]:
-    """The scenario overrides of --tension-management; asking for "tca" also
-    switches tca.enabled on (tca with tca.enabled false is "none")."""
-    if mode is None:
-        return []
-    return [f"tension_management={mode}"] + (
-        ["tca.enabled=true"] if mode == "tca" else []
-    )
-
-
 def run_experiment(args) -> int:
-    from cdpr_drake.closed_loop import run
+    from cdpr_drake.simulation.closed_loop import run
 
     scenario = scenario_from_args(args)
     out = Path(args.out or f"runs/{scenario.experiment}")
     meshcat = None
     if args.meshcat or scenario.record:
-        from cdpr_drake.visualizer import make_meshcat
+        from cdpr_drake.systems.visualizer import make_meshcat
 
         meshcat = make_meshcat()
         if args.meshcat:
@@ -310,8 +301,8 @@ def write_diagram(args) -> int:
     import shutil
     import subprocess
 
-    from cdpr_drake.closed_loop import make_diagram
-    from cdpr_drake.scenario import load_scenario
+    from cdpr_drake.assembly.closed_loop import make_diagram
+    from cdpr_drake.model.scenario import load_scenario
 
     diagram, _ = make_diagram(load_scenario(args.experiment))
     dot = diagram.GetGraphvizString(max_depth=1)
@@ -346,10 +337,10 @@ def workspace(args) -> int:
     import numpy as np
 
     from analysis.workspace_plots import plot_workspace
-    from cdpr_drake.kinematics import pose_from_xyz_rxyz_deg
-    from cdpr_drake.robot import load_robot
-    from cdpr_drake.scenario import load_scenario
-    from cdpr_drake.workspace import (
+    from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg
+    from cdpr_drake.model.robot import load_robot
+    from cdpr_drake.model.scenario import load_scenario
+    from cdpr_drake.model.workspace import (
         largest_feasible_tau_lb,
         straight_path,
         trace_workspace,
@@ -419,7 +410,8 @@ def reproduce(args) -> int:
 
 
 def tracking(args) -> int:
-    from cdpr_drake.tracking import load_tracking_scenario, run_tracking
+    from cdpr_drake.model.tracking import load_tracking_scenario
+    from cdpr_drake.simulation.tracking import run_tracking
 
     _positive(args.duration, "--duration")
     if args.laps is not None and args.laps < 1:

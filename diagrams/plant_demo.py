@@ -6,7 +6,8 @@
 
 import argparse
 
-from cdpr_drake.plant_demo import PlantDemoConfig, run
+from cdpr_drake.assembly.plant_demo import PlantDemoConfig
+from cdpr_drake.simulation.plant_demo import run
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)

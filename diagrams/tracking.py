@@ -15,7 +15,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from analysis.tracking_report import plot_laps  # noqa: E402
-from cdpr_drake.tracking import load_tracking_scenario, run_tracking  # noqa: E402
+from cdpr_drake.model.tracking import load_tracking_scenario
+from cdpr_drake.simulation.tracking import run_tracking
 
 
 def _run(out: str, laps: int, tca: bool, overrides: list[str]) -> dict:

@@ -17,7 +17,7 @@
 # the platform takes up the 4 cm of slack by moving a little, C1/C2 stay
 # taut (above 80 N) and TCA does not act. From about 6.5 cm of slack
 # the crossed platform loses its pretension and unwinds by ~150 deg about z
-# while settling; see the issue 7 report.
+# while settling; see the README's tension-management section.
 experiment: cube_E4
 description: "fully-constrained cube: 2.5D VS + TCA, 4 cm slack on C1 and C2"
 robot: fully_constrained_cube

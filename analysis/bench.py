@@ -1,0 +1,777 @@
+"""The speed benchmarks (`make bench`): every speed figure and target, on this machine.
+
+`run_benchmarks()` (the `cdpr-drake bench` command, `make bench`) measures
+
+- E4, geometric camera, no recording, 8 s: the simulation loop's real-time
+  factor, and the whole `cdpr-drake run E4 --camera geometric --no-record
+  --duration 8` process (start-up included), timed as a subprocess;
+- E4 with the rendered camera, 8 s, no recording: the loop's real-time
+  factor; and the rendered camera's cost per frame (render, detection + PnP);
+- `cdpr-drake reproduce` as a whole process, geometric and rendered (not
+  rendered with quick);
+- the floor: one plant derivative evaluation against one of an empty Python
+  LeafSystem, both alone in a Simulator, same integrator, same step;
+- the peer: the same plant in MuJoCo (spatial tendons with a spring dead band
+  `springlength="0 L"`, rest lengths, stiffness EA/L and taut-only damping
+  set before every step from the same length profile), same fixed step;
+- the cost of the Meshcat recording (visualizer.measure_recording_cost).
+
+The machine is shared: the load average is recorded with the figures, and
+each figure is the best of `repeat` runs.
+"""
+
+import contextlib
+import dataclasses
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+
+from cdpr_drake.assembly.plant_demo import (
+    DURATION_S,
+    default_simulator_config,
+    initial_pose,
+    scripted_length_profile,
+)
+from cdpr_drake.model.robot import load_robot
+from cdpr_drake.simulation.plant_demo import simulate_plant_only
+from cdpr_drake.simulation.run_dir import versions
+from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+from cdpr_drake.systems.plant import CablePlant
+from cdpr_drake.systems.visualizer import DEFAULT_RECORDING_FPS, make_meshcat
+
+
+@dataclasses.dataclass
+class RecordingCost:
+    """Wall times (s, best of `repeat`) of the plant demo with and without
+    the recording. `run` is the whole `plant_demo.run` (Meshcat start, the
+    simulation and writing recording.html); `sim` is the simulation loop
+    alone (meta.json's wall_time_s), whose difference is the per-frame cost.
+    `meshcat_start_s` and `static_html_s` are the fixed costs, timed apart:
+    starting a Meshcat server and Meshcat.StaticHtml() of an empty scene."""
+
+    duration_s: float
+    frames_per_second: float
+    repeat: int
+    run_no_record_s: float
+    run_record_s: float
+    sim_no_record_s: float
+    sim_record_s: float
+    meshcat_start_s: float
+    static_html_s: float
+    recording_bytes: int
+
+    @property
+    def run_overhead(self) -> float:
+        return self.run_record_s / self.run_no_record_s - 1.0
+
+    @property
+    def sim_overhead(self) -> float:
+        return self.sim_record_s / self.sim_no_record_s - 1.0
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self) | dict(
+            run_overhead=self.run_overhead, sim_overhead=self.sim_overhead
+        )
+
+    def summary(self) -> str:
+        return (
+            f"recording at {self.frames_per_second:g} fps, "
+            f"{self.duration_s:g} s plant demo: run {self.run_no_record_s:.3f} s → "
+            f"{self.run_record_s:.3f} s (+{100 * self.run_overhead:.0f} %), "
+            f"simulation loop {self.sim_no_record_s:.3f} s → {self.sim_record_s:.3f} s "
+            f"(+{100 * self.sim_overhead:.0f} %); fixed: Meshcat start "
+            f"{self.meshcat_start_s:.3f} s, StaticHtml {self.static_html_s:.3f} s; "
+            f"recording.html {self.recording_bytes / 1e6:.1f} MB"
+        )
+
+
+def measure_recording_cost(repeat: int = 3, duration_s: float | None = None):
+    """Times the plant demo with record on and off, alternately (
+    recording must cost ≤ 30 % of a run's wall time). Returns a
+    RecordingCost."""
+    from cdpr_drake.assembly.plant_demo import PlantDemoConfig
+    from cdpr_drake.simulation.plant_demo import run
+
+    config = PlantDemoConfig()
+    if duration_s is not None:
+        config.duration_s = duration_s
+    best = {}
+    size = 0
+    start_s, html_s = np.inf, np.inf
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeat):
+            for record in (False, True):
+                out = Path(tmp) / f"{record}-{k}"
+                start = time.perf_counter()
+                run_dir = run(dataclasses.replace(config, record=record), out)
+                wall = time.perf_counter() - start
+                sim = run_dir.meta["wall_time_s"]
+                old = best.get(record, (np.inf, np.inf))
+                best[record] = (min(old[0], wall), min(old[1], sim))
+                if record:
+                    size = (out / "recording.html").stat().st_size
+            start = time.perf_counter()
+            meshcat = make_meshcat()
+            middle = time.perf_counter()
+            meshcat.StaticHtml()
+            end = time.perf_counter()
+            del meshcat
+            start_s, html_s = min(start_s, middle - start), min(html_s, end - middle)
+    return RecordingCost(
+        duration_s=config.duration_s,
+        frames_per_second=DEFAULT_RECORDING_FPS,
+        repeat=repeat,
+        run_no_record_s=best[False][0],
+        run_record_s=best[True][0],
+        sim_no_record_s=best[False][1],
+        sim_record_s=best[True][1],
+        meshcat_start_s=start_s,
+        static_html_s=html_s,
+        recording_bytes=size,
+    )
+
+
+# The speed targets: (figure, comparison, bound).
+TARGETS = {
+    "e4_geometric_loop_rtf": (">=", 20.0),
+    "e4_geometric_process_s": ("<=", 3.0),
+    "e4_rendered_rtf": (">=", 2.0),
+    "reproduce_geometric_process_s": ("<=", 20.0),
+    "reproduce_rendered_process_s": ("<=", 60.0),
+    "floor_ratio": ("<=", 3.0),
+    "mujoco_ratio": ("<=", 5.0),
+    # The camera: rendering plus detection and PnP of one frame.
+    "camera_frame_ms": ("<=", 15.0),
+}
+
+
+E4_DURATION_S = 8.0
+
+
+# The fixed step of the floor and peer comparisons: the plant's cable mode is
+# about 100 rad/s, so 2 ms is accurate (measured when the plant was written).
+PEER_STEP_S = 0.002
+
+
+class _EmptyContinuous(DiscreteLeafSystem):
+    """The floor: a Python LeafSystem with 13 continuous states (as many as
+    the plant) whose derivative does nothing."""
+
+    def __init__(self, n=13):
+        super().__init__()
+        self.DeclareContinuousState(n)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        pass
+
+
+def machine() -> dict:
+    v = versions()
+    try:
+        import mujoco
+
+        v["mujoco"] = mujoco.__version__
+    except ImportError:
+        v["mujoco"] = None
+    return {
+        "system": platform.platform(),
+        "processor": _cpu_name(),
+        "cpus": os.cpu_count(),
+        "load_average_1_5_15": list(os.getloadavg()),
+        "versions": v,
+    }
+
+
+def _cpu_name() -> str:
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def e4_loop(camera: str = "geometric", duration: float = E4_DURATION_S, repeat=3):
+    """The E4 simulation loop (closed_loop.simulate's wall_time_s, which
+    excludes building the diagram and settling), best of `repeat`."""
+    from cdpr_drake.model.scenario import load_scenario
+    from cdpr_drake.simulation.closed_loop import simulate
+
+    best = None
+    for _ in range(repeat):
+        scenario = load_scenario(
+            "E4", [f"camera.mode={camera}", "record=false", f"duration_s={duration}"]
+        )
+        _, outcome, _ = simulate(scenario)
+        if outcome["status"] != "ok":
+            raise RuntimeError(f"E4 {camera}: {outcome['failure']}")
+        if best is None or outcome["wall_time_s"] < best["wall_time_s"]:
+            best = outcome
+    s = scenario.simulator
+    return {
+        "sim_time_s": best["sim_time_s"],
+        "loop_wall_s": best["wall_time_s"],
+        "rtf": best["sim_time_s"] / best["wall_time_s"],
+        "derivative_evaluations": best["num_derivative_evaluations"],
+        "integrator": f"{s.integration_scheme}, accuracy {s.accuracy:g}, "
+        f"max step {1e3 * s.max_step_size:g} ms",
+    }
+
+
+def _cli() -> list[str]:
+    script = Path(sys.executable).with_name("cdpr-drake")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "cdpr_drake"]
+
+
+def process_time(args: list[str], repeat: int = 1) -> float:
+    """Best wall time (s) of `cdpr-drake ARGS` as a fresh process."""
+    best = np.inf
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = _cli() + [a.replace("{tmp}", tmp) for a in args]
+            start = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, cwd=tmp)
+            best = min(best, time.perf_counter() - start)
+    return best
+
+
+def _in_simulator_us(system, context_setup, duration=2.0, step=PEER_STEP_S):
+    """µs per derivative evaluation of `system` alone in a Simulator with a
+    fixed-step RK3, including the Simulator's own work per evaluation."""
+    simulator = Simulator(system)
+    ApplySimulatorConfig(
+        SimulatorConfig(
+            integration_scheme="runge_kutta3",
+            max_step_size=step,
+            use_error_control=False,
+        ),
+        simulator,
+    )
+    context_setup(simulator.get_mutable_context())
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    return 1e6 * wall / simulator.get_integrator().get_num_derivative_evaluations()
+
+
+def _direct_us(system, context, n=5000) -> float:
+    derivatives = system.AllocateTimeDerivatives()
+    best = np.inf
+    for _ in range(3):
+        start = time.perf_counter()
+        for _ in range(n):
+            system.CalcTimeDerivatives(context, derivatives)
+        best = min(best, (time.perf_counter() - start) / n)
+    return 1e6 * best
+
+
+class _IOOnly(DiscreteLeafSystem):
+    """The I/O of a Python-callback plant and nothing else: n continuous
+    states and an m-vector input; the derivative reads the state and the
+    input (as views) and writes a preallocated vector. No Python LeafSystem
+    that computes its derivative from its state and input can be cheaper."""
+
+    def __init__(self, n=13, m=8):
+        super().__init__()
+        self.DeclareContinuousState(n)
+        self.u = self.DeclareVectorInputPort("u", m)
+        self._xdot = np.zeros(n)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        context.get_continuous_state_vector().value()
+        self.u.EvalBasicVector(context).value()
+        derivatives.SetFromVector(self._xdot)
+
+
+@contextlib.contextmanager
+def _pure_python():
+    """Systems built inside use their Python core (CDPR_DRAKE_PURE_PYTHON)."""
+    from cdpr_drake.systems.plant import PURE_PYTHON_ENV
+
+    old = os.environ.get(PURE_PYTHON_ENV)
+    os.environ[PURE_PYTHON_ENV] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ[PURE_PYTHON_ENV]
+        else:
+            os.environ[PURE_PYTHON_ENV] = old
+
+
+def _both_ways(system, setup, repeat) -> tuple[float, float]:
+    """(µs in a Simulator, best of repeat; µs by direct calls)."""
+    in_simulator = min(_in_simulator_us(system, setup) for _ in range(repeat))
+    context = system.CreateDefaultContext()
+    setup(context)
+    return in_simulator, _direct_us(system, context)
+
+
+def floor(repeat: int = 3) -> dict:
+    """The plant's derivative against an empty LeafSystem's, inside a
+    Simulator (the target's figure) and by direct calls (for reference);
+    with the core the plant uses (compiled or python), the Python core's
+    figures, and the I/O-only reference (_IOOnly), the lower bound of any
+    Python-callback plant. The winches likewise, on the demo's lengths and
+    a constant command."""
+    from cdpr_drake.systems.winches import Winches
+
+    robot = load_robot()
+    m = robot.num_cables
+    lengths = scripted_length_profile(robot).l[0]
+
+    def plant_setup(plant):
+        def setup(context):
+            plant.set_state(context, initial_pose())
+            plant.cable_length_input.FixValue(context, lengths)
+
+        return setup
+
+    def winch_setup(winches):
+        def setup(context):
+            winches.set_lengths(context, lengths)
+            winches.cable_velocity_command_input.FixValue(context, np.full(m, 0.01))
+
+        return setup
+
+    plant = CablePlant(robot)
+    winches = Winches.from_robot(robot)
+    with _pure_python():
+        py_plant = CablePlant(robot)
+        py_winches = Winches.from_robot(robot)
+    n_winch = winches.num_continuous_states()
+    empty = _EmptyContinuous()
+    io_only = _IOOnly(13, m)
+    io_winch = _IOOnly(n_winch, m)
+
+    def fix_u(system):
+        return lambda context: system.u.FixValue(context, np.zeros(m))
+
+    plant_us, direct_plant = _both_ways(plant, plant_setup(plant), repeat)
+    py_us, py_direct = _both_ways(py_plant, plant_setup(py_plant), repeat)
+    winch_us, winch_direct = _both_ways(winches, winch_setup(winches), repeat)
+    py_winch_us, py_winch_direct = _both_ways(
+        py_winches, winch_setup(py_winches), repeat
+    )
+    empty_us, direct_empty = _both_ways(empty, lambda c: None, repeat)
+    io_us, io_direct = _both_ways(io_only, fix_u(io_only), repeat)
+    io_winch_us, io_winch_direct = _both_ways(io_winch, fix_u(io_winch), repeat)
+    return {
+        "plant_core": plant.core,
+        "plant_in_simulator_us": plant_us,
+        "empty_in_simulator_us": empty_us,
+        "floor_ratio": plant_us / empty_us,
+        "plant_direct_us": direct_plant,
+        "empty_direct_us": direct_empty,
+        "direct_ratio": direct_plant / direct_empty,
+        "io_only_inputs": m,
+        "io_only_in_simulator_us": io_us,
+        "io_only_ratio": io_us / empty_us,
+        "io_only_direct_us": io_direct,
+        "plant_over_io_only": plant_us / io_us,
+        "python_plant_in_simulator_us": py_us,
+        "python_plant_direct_us": py_direct,
+        "winches_core": winches.core,
+        "winches_states": n_winch,
+        "winches_in_simulator_us": winch_us,
+        "winches_direct_us": winch_direct,
+        "python_winches_in_simulator_us": py_winch_us,
+        "python_winches_direct_us": py_winch_direct,
+        "winches_io_only_in_simulator_us": io_winch_us,
+        "winches_io_only_direct_us": io_winch_direct,
+    }
+
+
+def plant_alone(repeat: int = 3) -> dict:
+    """The plant on the scripted profile with its default (error-controlled)
+    integrator, as in the plant demo."""
+    robot = load_robot()
+    profile = scripted_length_profile(robot)
+    walls = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        simulator, _ = simulate_plant_only(
+            robot, profile, DURATION_S, default_simulator_config()
+        )
+        walls.append(time.perf_counter() - start)
+    return {
+        "sim_time_s": DURATION_S,
+        "wall_s": min(walls),
+        "rtf": DURATION_S / min(walls),
+        "derivative_evaluations": (
+            simulator.get_integrator().get_num_derivative_evaluations()
+        ),
+        "integrator": "runge_kutta3, accuracy 1e-4, max step 10 ms",
+    }
+
+
+SAMPLE_PERIOD_S = 0.1  # where the peer trajectories are compared
+
+
+def _drake_samples(robot, profile, config) -> np.ndarray:
+    """Poses [p (3), quat (4)] every SAMPLE_PERIOD_S of the plant alone."""
+    from cdpr_drake.assembly.plant_demo import make_plant_only_diagram
+
+    diagram, plant = make_plant_only_diagram(robot, profile)
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(config, simulator)
+    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    plant.set_state(context, initial_pose())
+    simulator.Initialize()
+    rows = []
+    for t in _sample_times():
+        simulator.AdvanceTo(t)
+        x = context.get_continuous_state_vector().CopyToVector()
+        rows.append(np.concatenate([x[4:7], x[0:4] / np.linalg.norm(x[0:4])]))
+    return np.array(rows)
+
+
+def _sample_times() -> np.ndarray:
+    n = int(round(DURATION_S / SAMPLE_PERIOD_S))
+    return SAMPLE_PERIOD_S * np.arange(1, n + 1)
+
+
+def _trajectory_error(a, b) -> tuple[float, float]:
+    """Largest (position error m, rotation error deg) between pose samples."""
+    dp = np.linalg.norm(a[:, 0:3] - b[:, 0:3], axis=1).max()
+    dots = np.abs(np.sum(a[:, 3:7] * b[:, 3:7], axis=1)).clip(0.0, 1.0)
+    return float(dp), float(np.degrees(2 * np.arccos(dots)).max())
+
+
+def mujoco_model_xml(robot, X_WP0, lengths0, step: float) -> str:
+    """The plant as MJCF: one free body with the robot's mass and inertia,
+    and one spatial tendon per cable from exit point A_i to anchor B_i whose
+    spring has the dead band [0, l_i], i.e. pulls only when stretched."""
+    from cdpr_drake.model.kinematics import GRAVITY_W
+
+    q = X_WP0.rotation().ToQuaternion()
+    I = robot.I_Scm_P
+    sites_A = "".join(
+        f'<site name="A{i}" pos="{a[0]} {a[1]} {a[2]}"/>'
+        for i, a in enumerate(robot.p_WA)
+    )
+    sites_B = "".join(
+        f'<site name="B{i}" pos="{b[0]} {b[1]} {b[2]}"/>'
+        for i, b in enumerate(robot.p_PB)
+    )
+    tendons = "".join(
+        f'<spatial name="C{i}" stiffness="{robot.EA[i] / li}" '
+        f'damping="{robot.damping[i]}" springlength="0 {li}">'
+        f'<site site="A{i}"/><site site="B{i}"/></spatial>'
+        for i, li in enumerate(lengths0)
+    )
+    p, c, g = X_WP0.translation(), robot.p_PScm, GRAVITY_W
+    return f"""<mujoco>
+  <option timestep="{step}" integrator="RK4" gravity="{g[0]} {g[1]} {g[2]}">
+    <flag contact="disable"/>
+  </option>
+  <worldbody>{sites_A}
+    <body name="P" pos="{p[0]} {p[1]} {p[2]}" quat="{q.w()} {q.x()} {q.y()} {q.z()}">
+      <freejoint/>
+      <inertial pos="{c[0]} {c[1]} {c[2]}" mass="{robot.mass}"
+        fullinertia="{I[0, 0]} {I[1, 1]} {I[2, 2]} {I[0, 1]} {I[0, 2]} {I[1, 2]}"/>
+      {sites_B}
+    </body>
+  </worldbody>
+  <tendon>{tendons}</tendon>
+</mujoco>"""
+
+
+def mujoco_plant(robot, profile, duration: float, step: float):
+    """Steps the MuJoCo plant on the profile; returns (wall s, pose samples
+    [p, quat] every SAMPLE_PERIOD_S).
+    Before each step the rest lengths l(t), the stiffnesses EA/l and the
+    damping (only on cables that were taut) are set from the profile."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(
+        mujoco_model_xml(robot, initial_pose(), profile.l[0], step)
+    )
+    data = mujoco.MjData(model)
+    n = int(round(duration / step))
+    t = np.arange(n) * step
+    L = np.stack([np.interp(t, profile.t, col) for col in profile.l.T], axis=1)
+    K = robot.EA / L
+    c = robot.damping
+    lengthspring, stiffness, damping = (
+        model.tendon_lengthspring,
+        model.tendon_stiffness,
+        model.tendon_damping,
+    )
+    every = int(round(SAMPLE_PERIOD_S / step))
+    samples = np.empty((n // every, 7))
+    mujoco.mj_forward(model, data)
+    start = time.perf_counter()
+    for k in range(n):
+        lengthspring[:, 1] = L[k]
+        stiffness[:] = K[k]
+        damping[:] = np.where(data.ten_length > L[k], c, 0.0)
+        mujoco.mj_step(model, data)
+        if (k + 1) % every == 0:
+            samples[(k + 1) // every - 1] = data.qpos[0:7]
+    wall = time.perf_counter() - start
+    samples[:, 3:7] /= np.linalg.norm(samples[:, 3:7], axis=1, keepdims=True)
+    return wall, samples
+
+
+def mujoco_peer(repeat: int = 3, step: float = PEER_STEP_S) -> dict:
+    """Drake's plant and MuJoCo's on the same profile and the same fixed step
+    (Drake RK3, MuJoCo RK4), and how far each trajectory is from a tight
+    Drake reference (RK5, accuracy 1e-10), sampled every 0.1 s."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return {
+            "skipped": "MuJoCo is not installed (pip install -e '.[bench]'): "
+            "no peer comparison"
+        }
+    robot = load_robot()
+    profile = scripted_length_profile(robot)
+    fixed = SimulatorConfig(
+        integration_scheme="runge_kutta3", max_step_size=step, use_error_control=False
+    )
+    drake_walls = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        simulate_plant_only(robot, profile, DURATION_S, fixed)
+        drake_walls.append(time.perf_counter() - start)
+    reference = SimulatorConfig(
+        integration_scheme="runge_kutta5", accuracy=1e-10, max_step_size=step
+    )
+    ref = _drake_samples(robot, profile, reference)
+    runs = [mujoco_plant(robot, profile, DURATION_S, step) for _ in range(repeat)]
+    mj_wall = min(r[0] for r in runs)
+    drake_wall = min(drake_walls)
+    d_err = _trajectory_error(_drake_samples(robot, profile, fixed), ref)
+    m_err = _trajectory_error(runs[0][1], ref)
+    return {
+        "step_s": step,
+        "sim_time_s": DURATION_S,
+        "drake_wall_s": drake_wall,
+        "drake_rtf": DURATION_S / drake_wall,
+        "mujoco_wall_s": mj_wall,
+        "mujoco_rtf": DURATION_S / mj_wall,
+        "mujoco_ratio": drake_wall / mj_wall,
+        "drake_max_error_mm_deg": [1e3 * d_err[0], d_err[1]],
+        "mujoco_max_error_mm_deg": [1e3 * m_err[0], m_err[1]],
+        "drake": "runge_kutta3, fixed step",
+        "mujoco": "RK4, fixed step, from a Python loop",
+    }
+
+
+def camera_frame_costs(frames: int = 20, repeat: int = 1) -> dict:
+    """Per-frame cost of the rendered camera: one render of the
+    camera's colour image (camera.RenderedCamera, with camera.renderer
+    "auto"), and ArUco detection plus solvePnP on it, at poses along the
+    first centimetres of E4 (each a new frame, no cache). Each figure is the
+    median over the frames, the best of `repeat` passes."""
+    import cv2
+    from pydrake.systems.framework import DiagramBuilder
+
+    from cdpr_drake.model.camera import CameraConfig
+    from cdpr_drake.systems.camera import RENDERER_NAME, add_rendered_camera
+    from cdpr_drake.systems.feature_extraction import (
+        detect_tag_corners,
+        make_detector,
+        tag_pose_from_corners,
+    )
+
+    config = CameraConfig(mode="rendered")
+    builder = DiagramBuilder()
+    add_rendered_camera(builder, None, config)
+    renderer = builder.GetSubsystemByName("scene_graph").GetRendererTypeName(
+        RENDERER_NAME
+    )
+    pose = builder.GetSubsystemByName("platform_pose_to_geometry")
+    sensor = builder.GetSubsystemByName("camera_sensor")
+    builder.ExportInput(pose.X_WP_input, "X_WP")
+    builder.ExportOutput(sensor.color_image_output_port(), "rgb")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    X0 = initial_pose()
+    detector = make_detector()
+    render_ms, detect_ms = np.inf, np.inf
+    for _ in range(repeat):
+        render, detect, found = [], [], 0
+        for k in range(frames + 1):
+            X = RigidTransform(X0.rotation(), X0.translation() + [0.0005 * k, 0, 0])
+            diagram.get_input_port(0).FixValue(context, X)
+            start = time.perf_counter()
+            image = diagram.get_output_port(0).Eval(context)
+            t_render = time.perf_counter() - start
+            start = time.perf_counter()
+            gray = cv2.cvtColor(image.data, cv2.COLOR_RGBA2GRAY)
+            corners = detect_tag_corners(detector, gray, config.tag_id)
+            if corners is not None and k > 0:
+                found += (
+                    tag_pose_from_corners(corners, config.K(), config.tag_size_m)
+                    is not None
+                )
+            t_detect = time.perf_counter() - start
+            if k > 0:  # the first frame sets the renderer up
+                render.append(t_render)
+                detect.append(t_detect)
+        render_ms = min(render_ms, float(1e3 * np.median(render)))
+        detect_ms = min(detect_ms, float(1e3 * np.median(detect)))
+    return {
+        "renderer": renderer.split("::")[-1],
+        "render_ms": render_ms,
+        "detect_pnp_ms": detect_ms,
+        "camera_frame_ms": render_ms + detect_ms,
+        "frames": frames,
+        "frames_with_pose": int(found),
+    }
+
+
+def verdict(name, value) -> str:
+    op, bound = TARGETS[name]
+    if value is None:
+        return "not measured"
+    ok = value >= bound if op == ">=" else value <= bound
+    return f"{'met' if ok else 'NOT met'} (target {op} {bound:g})"
+
+
+def run_benchmarks(repeat: int = 3, quick: bool = False, stream=print) -> dict:
+    """Measures every speed figure and prints them with the targets.
+    With quick, the rendered `reproduce` (about 20 s) is not timed."""
+    r = {"machine": machine()}
+    m = r["machine"]
+    v = m["versions"]
+    stream(f"machine: {m['processor']}, {m['cpus']} cpus, {m['system']}")
+    stream(f"load average (1, 5, 15 min): {m['load_average_1_5_15']}")
+    stream(
+        f"versions: python {v['python']}, drake {v['drake']}, numpy {v['numpy']}, "
+        f"scipy {v['scipy']}, mujoco {v['mujoco']}, commit {v['git_commit']}"
+    )
+
+    r["e4_geometric"] = g = e4_loop("geometric", E4_DURATION_S, repeat)
+    r["e4_geometric_loop_rtf"] = g["rtf"]
+    stream(
+        f"E4 geometric, {g['sim_time_s']:g} s, no recording: loop "
+        f"{g['loop_wall_s']:.2f} s, {g['rtf']:.1f}x real time, "
+        f"{g['derivative_evaluations']} derivative evaluations ({g['integrator']}): "
+        + verdict("e4_geometric_loop_rtf", g["rtf"])
+    )
+    run_args = ["run", "E4", "--camera", "geometric", "--no-record"]
+    run_args += ["--duration", f"{E4_DURATION_S:g}", "--out", "{tmp}/E4"]
+    t = process_time(run_args, repeat=max(1, repeat - 1))
+    r["e4_geometric_process_s"] = t
+    stream(
+        f"`cdpr-drake {' '.join(run_args[:-2])}` as a process: {t:.2f} s: "
+        + verdict("e4_geometric_process_s", t)
+    )
+
+    r["e4_rendered"] = rd = e4_loop("rendered", E4_DURATION_S, max(1, repeat - 1))
+    r["e4_rendered_rtf"] = rd["rtf"]
+    stream(
+        f"E4 rendered, {rd['sim_time_s']:g} s, no recording: loop "
+        f"{rd['loop_wall_s']:.2f} s, {rd['rtf']:.2f}x real time: "
+        + verdict("e4_rendered_rtf", rd["rtf"])
+    )
+
+    r["camera_frame"] = cf = camera_frame_costs(repeat=repeat)
+    r["camera_frame_ms"] = cf["camera_frame_ms"]
+    stream(
+        f"rendered camera ({cf['renderer']}), per frame (median of "
+        f"{cf['frames']}, best of {repeat}): render "
+        f"{cf['render_ms']:.1f} ms, detection + PnP {cf['detect_pnp_ms']:.1f} ms, "
+        f"together {cf['camera_frame_ms']:.1f} ms: "
+        + verdict("camera_frame_ms", cf["camera_frame_ms"])
+    )
+
+    t = process_time(["reproduce", "--out", "{tmp}/reproduce"])
+    r["reproduce_geometric_process_s"] = t
+    stream(
+        f"`cdpr-drake reproduce` (geometric) as a process: {t:.1f} s: "
+        + verdict("reproduce_geometric_process_s", t)
+    )
+    t = None
+    if not quick:
+        t = process_time(["reproduce", "--camera", "rendered", "--out", "{tmp}/r"])
+    r["reproduce_rendered_process_s"] = t
+    stream(
+        "`cdpr-drake reproduce --camera rendered` as a process: "
+        + (f"{t:.1f} s: " if t is not None else "not measured (bench --quick): ")
+        + verdict("reproduce_rendered_process_s", t)
+    )
+
+    r["plant_alone"] = p = plant_alone(repeat)
+    stream(
+        f"plant alone, {p['sim_time_s']:g} s of the scripted profile: "
+        f"{p['wall_s']:.3f} s, {p['rtf']:.1f}x real time, "
+        f"{p['derivative_evaluations']} derivative evaluations ({p['integrator']})"
+    )
+    r["floor"] = f = floor(repeat)
+    r["floor_ratio"] = f["floor_ratio"]
+    stream(
+        f"floor, per derivative evaluation inside a Simulator (RK3, fixed "
+        f"{1e3 * PEER_STEP_S:g} ms): plant {f['plant_in_simulator_us']:.1f} us, "
+        f"empty Python LeafSystem {f['empty_in_simulator_us']:.2f} us, ratio "
+        f"{f['floor_ratio']:.1f}: " + verdict("floor_ratio", f["floor_ratio"])
+    )
+    stream(
+        f"  (direct calls: plant {f['plant_direct_us']:.1f} us, empty "
+        f"{f['empty_direct_us']:.2f} us, ratio {f['direct_ratio']:.1f})"
+    )
+    stream(
+        f"  plant core: {f['plant_core']}; the Python core "
+        f"{f['python_plant_in_simulator_us']:.1f} us "
+        f"(direct {f['python_plant_direct_us']:.1f} us)"
+    )
+    stream(
+        f"  I/O only (a Python LeafSystem with 13 states and an input of "
+        f"{f['io_only_inputs']} that reads both and writes a preallocated "
+        f"derivative, the lower "
+        f"bound of any Python-callback plant): {f['io_only_in_simulator_us']:.2f} "
+        f"us, ratio {f['io_only_ratio']:.1f} to the empty system; the plant is "
+        f"{f['plant_over_io_only']:.2f}x it (direct {f['io_only_direct_us']:.2f} us)"
+    )
+    stream(
+        f"winches ({f['winches_states']} states), per derivative evaluation inside "
+        f"the same Simulator: {f['winches_core']} core "
+        f"{f['winches_in_simulator_us']:.1f} us, Python core "
+        f"{f['python_winches_in_simulator_us']:.1f} us, I/O only "
+        f"{f['winches_io_only_in_simulator_us']:.2f} us (direct: "
+        f"{f['winches_direct_us']:.1f}, {f['python_winches_direct_us']:.1f}, "
+        f"{f['winches_io_only_direct_us']:.2f} us)"
+    )
+    r["mujoco"] = mj = mujoco_peer(repeat)
+    r["mujoco_ratio"] = mj.get("mujoco_ratio")
+    if "skipped" in mj:
+        stream(f"MuJoCo peer: skipped: {mj['skipped']}")
+    else:
+        stream(
+            f"MuJoCo peer, {mj['sim_time_s']:g} s of the profile, fixed "
+            f"{1e3 * mj['step_s']:g} ms step: Drake {mj['drake_wall_s']:.3f} s "
+            f"({mj['drake_rtf']:.0f}x, {mj['drake']}), MuJoCo "
+            f"{mj['mujoco_wall_s']:.3f} s ({mj['mujoco_rtf']:.0f}x, {mj['mujoco']}), "
+            f"ratio {mj['mujoco_ratio']:.1f}: "
+            + verdict("mujoco_ratio", mj["mujoco_ratio"])
+        )
+        de, me = mj["drake_max_error_mm_deg"], mj["mujoco_max_error_mm_deg"]
+        stream(
+            f"  largest pose error vs Drake RK5 at 1e-10 (every 0.1 s): Drake "
+            f"{de[0]:.3f} mm / "
+            f"{de[1]:.4f} deg, MuJoCo {me[0]:.3f} mm / {me[1]:.4f} deg"
+        )
+
+    pass
+
+    cost = measure_recording_cost(repeat=max(1, repeat - 1))
+    r["recording"] = cost.to_dict()
+    stream(
+        f"recording cost, plant demo {cost.duration_s:g} s: run "
+        f"{cost.run_no_record_s:.2f} s without, {cost.run_record_s:.2f} s with "
+        f"(+{100 * cost.run_overhead:.0f} %), loop +{100 * cost.sim_overhead:.0f} %, "
+        f"recording.html {cost.recording_bytes / 1e6:.1f} MB"
+    )
+    r["targets"] = {k: verdict(k, r[k]) for k in TARGETS}
+    return r

@@ -1,0 +1,117 @@
+"""Typed YAML loading with one-line error messages.
+
+`yaml_load_typed` (Drake) does the loading; when it refuses the input, its
+message does not always name the field, so `load_yaml` walks the raw YAML
+against the dataclass schema to say which field is wrong and what it expected.
+"""
+
+import dataclasses
+import math
+import types
+import typing
+
+import numpy as np
+from pydrake.common.yaml import yaml_load, yaml_load_typed
+
+from cdpr_drake.common.errors import ConfigError
+
+
+def load_yaml(schema, text: str, where: str, defaults=None):
+    """Loads `text` into the dataclass `schema` (over `defaults`, if given);
+    bad input raises ConfigError whose message starts with the field name."""
+    try:
+        raw = yaml_load(data=text)
+    except Exception as e:
+        raise ConfigError(f"{where}: not valid YAML ({_one_line(e)})") from None
+    if raw is None:
+        raw = {}
+    problem = diagnose(schema, raw, where)
+    if problem:
+        raise ConfigError(problem)
+    try:
+        if defaults is None:
+            return yaml_load_typed(schema=schema, data=text)
+        return yaml_load_typed(schema=schema, data=text, defaults=defaults)
+    except Exception as e:  # Drake raises RuntimeError with its own wording.
+        raise ConfigError(f"{where}: {_one_line(e)}") from None
+
+
+def _one_line(e: Exception) -> str:
+    return " ".join(str(e).split())
+
+
+def _describe(schema) -> str:
+    origin = typing.get_origin(schema)
+    if schema is float:
+        return "a number"
+    if schema is int:
+        return "a whole number"
+    if schema is bool:
+        return "true or false"
+    if schema is str:
+        return "a string"
+    if origin is list or schema is np.ndarray:
+        return "a list"
+    if dataclasses.is_dataclass(schema):
+        return "a mapping"
+    return str(schema)
+
+
+def diagnose(schema, value, where: str) -> str | None:
+    """The first thing wrong with `value` against `schema`, or None."""
+    origin = typing.get_origin(schema)
+    args = typing.get_args(schema)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        for arg in args:
+            if arg is not type(None) and diagnose(arg, value, where) is None:
+                return None
+        return f"{where}: expected one of {[_describe(a) for a in args]}"
+    if dataclasses.is_dataclass(schema):
+        if not isinstance(value, dict):
+            return f"{where}: expected a mapping, got {value!r}"
+        fields = {f.name: f for f in dataclasses.fields(schema)}
+        for key, item in value.items():
+            if key not in fields:
+                return f"{where}.{key}: unknown key; expected one of {sorted(fields)}"
+            hints = typing.get_type_hints(schema)
+            problem = diagnose(hints[key], item, f"{where}.{key}")
+            if problem:
+                return problem
+        return None
+    if schema is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return f"{where}: expected a number, got {value!r}"
+        if not math.isfinite(value):
+            return f"{where}: expected a finite number, got {value!r}"
+        return None
+    if schema is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            return f"{where}: expected a whole number, got {value!r}"
+        return None
+    if schema is bool:
+        if not isinstance(value, bool):
+            return f"{where}: expected true or false, got {value!r}"
+        return None
+    if schema is str:
+        if not isinstance(value, str):
+            return f"{where}: expected a string, got {value!r}"
+        return None
+    if origin is list:
+        if not isinstance(value, list):
+            return f"{where}: expected a list, got {value!r}"
+        for i, item in enumerate(value):
+            problem = diagnose(args[0], item, f"{where}[{i}]")
+            if problem:
+                return problem
+        return None
+    if origin is dict:
+        if not isinstance(value, dict):
+            return f"{where}: expected a mapping, got {value!r}"
+        for k, item in value.items():
+            problem = diagnose(args[1], item, f"{where}.{k}")
+            if problem:
+                return problem
+        return None
+    return None  # Schemas we do not check here are left to Drake's loader.

@@ -1,0 +1,176 @@
+"""The camera's configuration (mount, intrinsics, tag) and the pinhole
+projection of the tag's corners."""
+
+import dataclasses
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.sensors import CameraInfo
+
+from cdpr_drake.common.errors import ConfigError
+from cdpr_drake.model.kinematics import (
+    pose_from_xyz_rxyz_deg,
+)
+from cdpr_drake.model.tag import tag_corners_T
+
+
+@dataclasses.dataclass
+class PoseConfig:
+    """A pose as the paper writes it: xyz in m, ViSP Rxyz Euler angles in
+    degrees, R = Rx(a) Ry(b) Rz(c)."""
+
+    xyz: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rxyz_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def to_rigid_transform(self, name: str = "pose") -> RigidTransform:
+        if len(self.xyz) != 3 or len(self.rxyz_deg) != 3:
+            raise ConfigError(f"{name}: xyz and rxyz_deg must have 3 numbers each")
+        return pose_from_xyz_rxyz_deg(self.xyz, self.rxyz_deg)
+
+
+@dataclasses.dataclass
+class IntrinsicsConfig:
+    """Pinhole intrinsics in pixels, no distortion."""
+
+    width: int = 640
+    height: int = 480
+    fx: float = 400.0
+    fy: float = 400.0
+    cx: float = 319.5
+    cy: float = 239.5
+
+
+@dataclasses.dataclass
+class CameraConfig:
+    """The camera on the platform and the tag on the floor.
+
+    The defaults of X_PC and X_WT come from analysis/fit_camera_mount.py: the
+    mount and the tag pose that best reproduce the paper's X_CT0, X_CT* and
+    o0, o* at X_WP0, X_WP* (paper Sec. IV), with the tag lying on the floor
+    (z = 0, face up). The intrinsics (f = 400 px, a 62° vertical field of
+    view) and the 8 cm tag keep the four corners at least 40 px inside the
+    image along the ideal 2½D VS path from X_WP0 to X_WP* (checked by that
+    script and the tests), with the tag 90-120 px wide for an accurate PnP.
+    X_CdT, the desired tag pose in the camera, is the fitted model's X_CT at
+    the paper's X_WP*, so that the servo ends at X_WP* (where the paper's
+    cable-slack transfer happens).
+
+    mode: "geometric" (projected corners) or "rendered" (an image).
+    renderer: the rendered mode's engine: "gl" (RenderEngineGl, about 2.5 ms
+      a frame here; needs Xvfb, started on demand, or an X display), "vtk"
+      (RenderEngineVtk, headless, 25-45 ms a frame here: most of it is its
+      always-on FXAA pass, a full-screen shader at ~80 ns a pixel in Mesa's
+      software rasteriser), or "auto": gl when it can have a display, else
+      vtk with a warning.
+    period_s: the camera's frame period (25 Hz in the paper).
+    pixel_noise_std_px: std of the Gaussian noise added to each corner
+      coordinate in geometric mode; seed makes it reproducible.
+    tag_id: the AprilTag 36h11 id; tag_size_m: the black square's side.
+    """
+
+    mode: str = "geometric"
+    period_s: float = 0.04
+    intrinsics: IntrinsicsConfig = dataclasses.field(default_factory=IntrinsicsConfig)
+    # From analysis/fit_camera_mount.py (see its docstring for the residuals).
+    X_PC: PoseConfig = dataclasses.field(
+        default_factory=lambda: PoseConfig(
+            xyz=[-0.1254, 0.1172, -0.0518], rxyz_deg=[-179.625, -1.420, -179.035]
+        )
+    )
+    # From analysis/fit_camera_mount.py.
+    X_WT: PoseConfig = dataclasses.field(
+        default_factory=lambda: PoseConfig(
+            xyz=[-0.0848, 0.0882, 0.0], rxyz_deg=[0.0, 0.0, -1.706]
+        )
+    )
+    # From analysis/fit_camera_mount.py: X_CT at the paper's X_WP* with the
+    # fitted X_PC, X_WT (the paper's X_CT* = [-0.14, 0.115, 0.35; 178, -20,
+    # 147] is 0.8 mm / 3.8° away, and would end the servo 3 cm off X_WP*).
+    X_CdT: PoseConfig = dataclasses.field(
+        default_factory=lambda: PoseConfig(
+            xyz=[-0.1393, 0.1149, 0.3502], rxyz_deg=[-178.791, -22.267, 148.710]
+        )
+    )
+    tag_id: int = 0
+    tag_size_m: float = 0.08
+    pixel_noise_std_px: float = 0.0
+    seed: int = 0
+    renderer: str = "auto"
+
+    def validate(self) -> None:
+        if self.mode not in ("geometric", "rendered"):
+            raise ConfigError(
+                f"camera.mode: expected 'geometric' or 'rendered', got {self.mode!r}"
+            )
+        if self.renderer not in ("auto", "gl", "vtk"):
+            raise ConfigError(
+                "camera.renderer: expected 'auto', 'gl' or 'vtk', got "
+                f"{self.renderer!r}"
+            )
+        if not self.period_s > 0:
+            raise ConfigError(f"camera.period_s: must be > 0, got {self.period_s}")
+        if not self.tag_size_m > 0:
+            raise ConfigError(f"camera.tag_size_m: must be > 0, got {self.tag_size_m}")
+        if self.pixel_noise_std_px < 0:
+            raise ConfigError(
+                f"camera.pixel_noise_std_px: must be ≥ 0, got {self.pixel_noise_std_px}"
+            )
+        k = self.intrinsics
+        if not (k.width > 0 and k.height > 0 and k.fx > 0 and k.fy > 0):
+            raise ConfigError("camera.intrinsics: width, height, fx, fy must be > 0")
+        if not (0 < k.cx < k.width and 0 < k.cy < k.height):
+            raise ConfigError("camera.intrinsics: (cx, cy) must lie inside the image")
+
+    def camera_info(self) -> CameraInfo:
+        k = self.intrinsics
+        return CameraInfo(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
+
+    def K(self) -> np.ndarray:
+        k = self.intrinsics
+        return np.array([[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]])
+
+    def X_PC_transform(self) -> RigidTransform:
+        return self.X_PC.to_rigid_transform("camera.X_PC")
+
+    def X_WT_transform(self) -> RigidTransform:
+        return self.X_WT.to_rigid_transform("camera.X_WT")
+
+    def X_CdT_transform(self) -> RigidTransform:
+        return self.X_CdT.to_rigid_transform("camera.X_CdT")
+
+
+def project_tag_corners(X_CT: RigidTransform, K: np.ndarray, tag_size: float):
+    """Pinhole projection of the tag's corners: returns (uv (4×2) pixels in
+    ArUco's corner order, p_CQ (4×3) the corners in C)."""
+    p_CQ = X_CT.multiply(tag_corners_T(tag_size).T).T
+    z = p_CQ[:, 2:3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = p_CQ[:, :2] / z * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    return uv, p_CQ
+
+
+def tag_in_view(
+    X_CT: RigidTransform, K, width: int, height: int, tag_size: float, margin_px=0.0
+) -> bool:
+    """True if the tag's printed face is towards the camera, every corner is
+    in front of it and every corner is inside the image by `margin_px`."""
+    uv, p_CQ = project_tag_corners(X_CT, K, tag_size)
+    # The camera must be on the +Tz side (the printed face), i.e. p_CT · z_T < 0.
+    facing = X_CT.translation() @ X_CT.rotation().matrix()[:, 2] < 0.0
+    if not facing or np.any(p_CQ[:, 2] <= 0.0):
+        return False
+    lo = -0.5 + margin_px
+    return bool(
+        np.all(uv[:, 0] >= lo)
+        and np.all(uv[:, 0] <= width - 0.5 - margin_px)
+        and np.all(uv[:, 1] >= lo)
+        and np.all(uv[:, 1] <= height - 0.5 - margin_px)
+    )
+
+
+def pose_config(X: RigidTransform):
+    pass
+    from cdpr_drake.model.kinematics import xyz_rxyz_deg_from_pose
+
+    xyz, rxyz = xyz_rxyz_deg_from_pose(X)
+    return PoseConfig(xyz=xyz.tolist(), rxyz_deg=rxyz.tolist())

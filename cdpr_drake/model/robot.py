@@ -1,0 +1,256 @@
+"""The robot model: geometry, inertia, cables, winches and tension sensors.
+
+A robot is data. `RobotConfig` is its schema, loaded from YAML with Drake's
+`yaml_load_typed`; `Robot` is the validated, array-valued form that the
+kinematics and the systems use. The default robot `acrobot` ships as
+`cdpr_drake/robots/acrobot.yaml`.
+
+Frames: W is the world (origin at the centre of the frame's floor, +z up),
+P is the platform, whose origin is the pose X_WP. Exit points A_i are fixed in
+W (`p_WA`), anchor points B_i are fixed in P (`p_PB`).
+"""
+
+import dataclasses
+import math
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from cdpr_drake.common.config import load_yaml
+from cdpr_drake.common.errors import ConfigError, non_negative_number, positive_number
+
+
+@dataclasses.dataclass
+class WinchConfig:
+    """Winch limits and its velocity loop.
+
+    time_constant_s is the first-order lag of the winch velocity loop; 0 makes
+    the winch an ideal integrator of the (clipped) command.
+    """
+
+    max_velocity_m_per_s: float = 0.5
+    max_acceleration_m_per_s2: float = 5.0
+    time_constant_s: float = 0.1
+
+
+@dataclasses.dataclass
+class TensionSensorConfig:
+    """Tension sensor near B_i: range, accuracy (bias std) and repeatability
+    (noise std), all in N."""
+
+    min_N: float = -25.0
+    max_N: float = 75.0
+    accuracy_N: float = 0.24
+    repeatability_N: float = 0.01
+
+
+@dataclasses.dataclass
+class RobotConfig:
+    """The YAML schema of a robot. Lists of points are m × 3, in metres."""
+
+    name: str = "robot"
+    exit_points_W: list[list[float]] = dataclasses.field(default_factory=list)
+    anchor_points_P: list[list[float]] = dataclasses.field(default_factory=list)
+    mass_kg: float = 1.0
+    com_P: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    inertia_P_about_com: list[list[float]] = dataclasses.field(
+        default_factory=lambda: np.eye(3).tolist()
+    )
+    # One number for every cable, or one per cable.
+    cable_EA_N: list[float] = dataclasses.field(default_factory=lambda: [5e3])
+    cable_damping_Ns_per_m: list[float] = dataclasses.field(
+        default_factory=lambda: [20.0]
+    )
+    max_tension_N: float = 75.0
+    platform_size_m: list[float] = dataclasses.field(
+        default_factory=lambda: [0.18, 0.17, 0.07]
+    )
+    winch: WinchConfig = dataclasses.field(default_factory=WinchConfig)
+    tension_sensor: TensionSensorConfig = dataclasses.field(
+        default_factory=TensionSensorConfig
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Robot:
+    """A validated robot, with numpy arrays. Build it with `Robot.from_config`."""
+
+    name: str
+    p_WA: np.ndarray  # (m, 3) exit points in W
+    p_PB: np.ndarray  # (m, 3) anchor points in P
+    mass: float
+    p_PScm: np.ndarray  # (3,) centre of mass in P
+    I_Scm_P: np.ndarray  # (3, 3) inertia about the CoM, axes of P
+    EA: np.ndarray  # (m,) effective axial stiffness, N
+    damping: np.ndarray  # (m,) N s / m, acts only while taut
+    max_tension: float
+    platform_size: np.ndarray
+    winch: WinchConfig
+    tension_sensor: TensionSensorConfig
+    config: RobotConfig
+
+    @property
+    def num_cables(self) -> int:
+        return self.p_WA.shape[0]
+
+    @staticmethod
+    def from_config(config: RobotConfig, where: str = "robot") -> "Robot":
+        return _validate(config, where)
+
+    def with_changes(self, **fields) -> "Robot":
+        """A copy whose config has `fields` replaced, validated again."""
+        return Robot.from_config(dataclasses.replace(self.config, **fields))
+
+    def to_meta(self) -> dict:
+        """The `robot` block of a run's meta.json."""
+        return {
+            "name": self.name,
+            "exit_points_W": self.p_WA.tolist(),
+            "anchor_points_P": self.p_PB.tolist(),
+            "mass_kg": self.mass,
+            "com_P": self.p_PScm.tolist(),
+            "inertia_P_about_com": self.I_Scm_P.tolist(),
+            "cable_EA_N": self.EA.tolist(),
+            "cable_damping_Ns_per_m": self.damping.tolist(),
+            "max_tension_N": self.max_tension,
+            "winch": dataclasses.asdict(self.winch),
+            "tension_sensor": dataclasses.asdict(self.tension_sensor),
+        }
+
+
+def _array(value, shape, field: str) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{field}: expected numbers of shape {shape}") from None
+    if len(shape) != a.ndim or any(
+        s not in (None, n) for s, n in zip(shape, a.shape, strict=False)
+    ):
+        want = "×".join("m" if s is None else str(s) for s in shape)
+        got = "×".join(str(n) for n in a.shape) or "a scalar"
+        raise ConfigError(f"{field}: expected shape {want}, got {got}")
+    if not np.all(np.isfinite(a)):
+        raise ConfigError(f"{field}: expected finite numbers, got NaN or infinity")
+    return a
+
+
+def _per_cable(value, m: int, field: str, positive: bool) -> np.ndarray:
+    a = _array(value, (None,), field)
+    if a.size == 1:
+        a = np.full(m, a[0])
+    elif a.size != m:
+        raise ConfigError(f"{field}: expected 1 or {m} numbers, got {a.size}")
+    if positive and np.any(a <= 0):
+        raise ConfigError(f"{field}: expected positive values, got {a.min():g}")
+    if not positive and np.any(a < 0):
+        raise ConfigError(f"{field}: expected non-negative values, got {a.min():g}")
+    return a
+
+
+def _distinct(points: np.ndarray, field: str) -> None:
+    m = len(points)
+    for i in range(m):
+        for j in range(i + 1, m):
+            if np.linalg.norm(points[i] - points[j]) < 1e-6:
+                raise ConfigError(
+                    f"{field}: points {i + 1} and {j + 1} coincide; expected "
+                    "distinct points"
+                )
+
+
+def _validate(c: RobotConfig, where: str) -> Robot:
+    p_WA = _array(c.exit_points_W, (None, 3), f"{where}.exit_points_W")
+    m = p_WA.shape[0]
+    if m < 7:
+        raise ConfigError(
+            f"{where}.exit_points_W: expected at least 7 cables for 6 DoF, got {m}"
+        )
+    p_PB = _array(c.anchor_points_P, (m, 3), f"{where}.anchor_points_P")
+    _distinct(p_WA, f"{where}.exit_points_W")
+    _distinct(p_PB, f"{where}.anchor_points_P")
+    mass = positive_number(c.mass_kg, f"{where}.mass_kg")
+    com = _array(c.com_P, (3,), f"{where}.com_P")
+    inertia = _array(c.inertia_P_about_com, (3, 3), f"{where}.inertia_P_about_com")
+    if not np.allclose(inertia, inertia.T, atol=1e-12, rtol=1e-9):
+        raise ConfigError(f"{where}.inertia_P_about_com: expected a symmetric matrix")
+    eig = np.linalg.eigvalsh(inertia)
+    if eig.min() <= 0:
+        raise ConfigError(
+            f"{where}.inertia_P_about_com: expected positive definite, smallest "
+            f"eigenvalue is {eig.min():g}"
+        )
+    # A physical rigid body's principal moments obey the triangle inequality.
+    if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
+        raise ConfigError(
+            f"{where}.inertia_P_about_com: principal moments {eig.round(6).tolist()} "
+            "break the triangle inequality; no rigid body has them"
+        )
+    EA = _per_cable(c.cable_EA_N, m, f"{where}.cable_EA_N", positive=True)
+    damping = _per_cable(
+        c.cable_damping_Ns_per_m, m, f"{where}.cable_damping_Ns_per_m", positive=False
+    )
+    max_tension = positive_number(c.max_tension_N, f"{where}.max_tension_N")
+    size = _array(c.platform_size_m, (3,), f"{where}.platform_size_m")
+    if np.any(size <= 0):
+        raise ConfigError(f"{where}.platform_size_m: expected positive sizes")
+    w = c.winch
+    positive_number(w.max_velocity_m_per_s, f"{where}.winch.max_velocity_m_per_s")
+    positive_number(
+        w.max_acceleration_m_per_s2, f"{where}.winch.max_acceleration_m_per_s2"
+    )
+    non_negative_number(w.time_constant_s, f"{where}.winch.time_constant_s")
+    s = c.tension_sensor
+    for name in ("min_N", "max_N"):
+        v = getattr(s, name)
+        if not isinstance(v, int | float) or not math.isfinite(v):
+            raise ConfigError(f"{where}.tension_sensor.{name}: expected a number")
+    if s.min_N >= s.max_N:
+        raise ConfigError(
+            f"{where}.tension_sensor.max_N: expected more than min_N ({s.min_N})"
+        )
+    non_negative_number(s.accuracy_N, f"{where}.tension_sensor.accuracy_N")
+    non_negative_number(s.repeatability_N, f"{where}.tension_sensor.repeatability_N")
+    return Robot(
+        name=c.name,
+        p_WA=p_WA,
+        p_PB=p_PB,
+        mass=mass,
+        p_PScm=com,
+        I_Scm_P=inertia,
+        EA=EA,
+        damping=damping,
+        max_tension=max_tension,
+        platform_size=size,
+        winch=w,
+        tension_sensor=s,
+        config=c,
+    )
+
+
+def builtin_robots() -> list[str]:
+    folder = resources.files("cdpr_drake") / "robots"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def load_robot_config(name_or_path: str = "acrobot") -> RobotConfig:
+    """Loads a robot's YAML by built-in name or file path (unvalidated)."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        if not path.is_file():
+            raise ConfigError(f"robot: cannot read file {name_or_path}")
+        text = path.read_text()
+    else:
+        builtin = resources.files("cdpr_drake") / "robots" / f"{name_or_path}.yaml"
+        if not builtin.is_file():
+            raise ConfigError(
+                f"robot: expected a YAML file or one of {builtin_robots()}, "
+                f"got {name_or_path!r}"
+            )
+        text = builtin.read_text()
+    return load_yaml(RobotConfig, text, "robot")
+
+
+def load_robot(name_or_path: str = "acrobot") -> Robot:
+    """Loads and validates a robot by built-in name or YAML file path."""
+    return Robot.from_config(load_robot_config(name_or_path))

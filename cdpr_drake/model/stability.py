@@ -1,0 +1,326 @@
+"""The Lyapunov stability criterion of paper eq. 10, as plain functions.
+
+Twist orders. The matrices come from three modules, each in its own order:
+
+- L_s, L̂_s (6×6): features.interaction_matrix, for the camera twist in the
+  paper's order [v; ω].
+- A_d, Â_d (6×6): control.adjoint_matrix, eq. 4 as printed, paper order
+  [v; ω] on both sides.
+- A, Â (m×6): kinematics.jacobian, for the platform twist in Drake's order
+  [ω; v].
+
+`stability_matrix` converts A and Â to the paper's order once, with
+control.TWIST_SWAP: A_paper = A @ TWIST_SWAP, and then writes eq. 10 as
+printed.
+"""
+
+import math
+
+import numpy as np
+from scipy.linalg.lapack import dgesdd as _dgesdd
+from scipy.linalg.lapack import dsyevd as _dsyevd
+
+from cdpr_drake.model.control import (
+    TWIST_SWAP,
+    adjoint_matrix,
+    rotation_rows_from_quaternion,
+)
+
+
+def taut_cables(tension_measured, tau_threshold: float) -> np.ndarray:
+    """The taut mask (m,) of Sec. III: τ_mi ≥ τ_t. A non-finite reading
+    counts as not taut, since nothing says that cable pulls."""
+    tau_m = np.asarray(tension_measured, dtype=float)
+    return np.isfinite(tau_m) & (tau_m >= tau_threshold)
+
+
+def stability_matrix(L_s, A_d, A, A_hat, A_d_hat, L_s_hat, taut=None) -> np.ndarray:
+    """Π = L_s A_d⁻¹ A⁺ Â Â_d L̂_s⁻¹ (eq. 10), 6×6.
+
+    L_s, A_d, A are the true quantities (plant: true pose, true X_PC), the
+    hatted ones the controller's (estimated pose, nominal X_PC, measured
+    features). Orders as in the module docstring: A and Â in Drake's [ω; v]
+    (kinematics.jacobian), the others in the paper's [v; ω].
+
+    taut (m, bool), if given, removes the rows of the cables that are not
+    taut from both A and Â (Sec. III, last paragraph): a slack cable is
+    treated as absent. With fewer than 6 independent rows left, A⁺ A is
+    singular and so is Π.
+    """
+    return stability_matrix_from_inverses(
+        L_s,
+        np.linalg.inv(A_d),
+        A,
+        A_hat,
+        A_d_hat,
+        np.linalg.inv(L_s_hat),
+        taut,
+    )
+
+
+def stability_matrix_from_inverses(
+    L_s, A_d_inv, A, A_hat, A_d_hat, L_s_hat_inv, taut=None
+) -> np.ndarray:
+    """stability_matrix with A_d⁻¹ and L̂_s⁻¹ given instead of A_d and L̂_s,
+    for a caller that has them already (the StabilityMonitor: A_d is
+    constant, L̂_s⁻¹ has a closed form, features.interaction_matrix_inverse),
+    which saves two 6×6 inversions per evaluation."""
+    A = np.asarray(A, dtype=float)
+    A_hat = np.asarray(A_hat, dtype=float)
+    if taut is not None:
+        taut = np.asarray(taut, dtype=bool)
+        A, A_hat = A[taut], A_hat[taut]
+    A_paper = A @ TWIST_SWAP  # [ω; v] columns → [v; ω]
+    A_hat_paper = A_hat @ TWIST_SWAP
+    return (
+        np.asarray(L_s)
+        @ np.asarray(A_d_inv)
+        @ pinv(A_paper)
+        @ A_hat_paper
+        @ np.asarray(A_d_hat)
+        @ np.asarray(L_s_hat_inv)
+    )  # eq. 10
+
+
+def pinv(a: np.ndarray) -> np.ndarray:
+    """np.linalg.pinv(a) of a real 2-D array, with its default cut-off: the
+    thin SVD (LAPACK's dgesdd, as numpy's), the singular values ≤ 1e-15 σ_max
+    dropped. Speed: LAPACK is called directly, since numpy's
+    wrappers cost more than the 8×6 SVD itself (~100 µs against ~20 µs).
+    Whatever LAPACK cannot do (no convergence, values that are not finite)
+    goes to numpy, for numpy's behaviour and errors."""
+    if a.size == 0:
+        return np.linalg.pinv(a)
+    u, s, vt, info = _dgesdd(a, compute_uv=1, full_matrices=0)
+    if info != 0 or not math.isfinite(s[0]):
+        return np.linalg.pinv(a)
+    large = s > 1e-15 * s[0]  # s[0] is the largest
+    s_inv = np.divide(1.0, s, out=np.zeros_like(s), where=large)
+    return vt.T @ (s_inv[:, np.newaxis] * u.T)
+
+
+def stability_min_eig(Pi) -> float:
+    """The smallest eigenvalue of the symmetric part (Π + Πᵀ)/2. "Π > 0"
+    (the sufficient condition of Sec. II) holds iff it is positive."""
+    Pi = np.asarray(Pi, dtype=float)
+    sym = 0.5 * (Pi + Pi.T)
+    # LAPACK's dsyevd directly (numpy's eigvalsh, without its ~10 µs of
+    # wrapper); numpy for whatever LAPACK cannot do.
+    w, _, info = _dsyevd(sym, compute_v=0, lower=1)
+    if info != 0 or not np.isfinite(w).all():
+        return float(np.linalg.eigvalsh(sym)[0])
+    return float(w[0])
+
+
+def _rotations_from_quaternions(q) -> np.ndarray:
+    """(N, 3, 3) rotations of unit quaternions (N, 4) in (w, x, y, z) order,
+    by the formula of control._rotation_rows_from_quaternion."""
+    q = np.asarray(q, dtype=float).reshape(-1, 4)
+    return (
+        np.array(rotation_rows_from_quaternion(q.T))
+        .reshape(3, 3, -1)
+        .transpose(2, 0, 1)
+    )
+
+
+def _rotations_from_theta_u(tu) -> np.ndarray:
+    """(N, 3, 3) exp([θu]×) of (N, 3) vectors, control._rotation_rows_from_
+    theta_u's formula ([θu]×² = θu θuᵀ − θ² I, a series below θ = 1e-6)."""
+    x, y, z = np.asarray(tu, dtype=float).reshape(-1, 3).T
+    th = np.sqrt(x * x + y * y + z * z)
+    small = th < 1e-6
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(small, 1.0 - th * th / 6.0, np.sin(th) / th)
+        b = np.where(small, 0.5 - th * th / 24.0, (1.0 - np.cos(th)) / (th * th))
+    rows = [
+        [1.0 + b * (-z * z - y * y), -a * z + b * (y * x), a * y + b * (z * x)],
+        [a * z + b * (x * y), 1.0 + b * (-z * z - x * x), -a * x + b * (z * y)],
+        [-a * y + b * (x * z), a * x + b * (y * z), 1.0 + b * (-y * y - x * x)],
+    ]
+    return np.array(rows).transpose(2, 0, 1)
+
+
+def _theta_u_batch(R) -> np.ndarray:
+    """(N, 3) θu of (N, 3, 3) rotations: features._theta_u_rows (Shepperd's
+    method, θ ∈ [0, π]) on stacks."""
+    m = np.asarray(R, dtype=float)
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    # np.argmax's first of the largest, as theta_u_from_rows.
+    k = np.argmax(np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]]), axis=0)
+    w = np.empty(len(m))
+    v = np.empty((len(m), 3))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w0 = 0.5 * np.sqrt(np.maximum(1.0 + tr, 0.0))
+        f = 4.0 * w0
+        v0 = (
+            np.stack(
+                [
+                    m[:, 2, 1] - m[:, 1, 2],
+                    m[:, 0, 2] - m[:, 2, 0],
+                    m[:, 1, 0] - m[:, 0, 1],
+                ],
+                axis=1,
+            )
+            / f[:, None]
+        )
+        sel = k == 0
+        w[sel], v[sel] = w0[sel], v0[sel]
+        for i in range(3):
+            j, l = (i + 1) % 3, (i + 2) % 3
+            sel = k == i + 1
+            mi = m[sel]
+            vi = 0.5 * np.sqrt(
+                np.maximum(1.0 + mi[:, i, i] - mi[:, j, j] - mi[:, l, l], 0.0)
+            )
+            f = 4.0 * vi
+            w[sel] = (mi[:, l, j] - mi[:, j, l]) / f
+            v[sel, i] = vi
+            v[sel, j] = (mi[:, j, i] + mi[:, i, j]) / f
+            v[sel, l] = (mi[:, l, i] + mi[:, i, l]) / f
+        flip = w < 0.0
+        w[flip], v[flip] = -w[flip], -v[flip]
+        n = np.sqrt((v * v).sum(axis=1))
+        g = np.where(n < 1e-12, 2.0 / np.maximum(w, 1e-300), 2.0 * np.arctan2(n, w) / n)
+    return g[:, None] * v
+
+
+def _interaction_matrices(R_CdC, tu, x, y, Z) -> np.ndarray:
+    """(N, 6, 6) L_s (features.interaction_matrix) from stacked R_CdC, their
+    θu (N, 3) and x, y, Z (N,)."""
+    tx, ty, tz = np.asarray(tu, dtype=float).T
+    th = np.sqrt(tx * tx + ty * ty + tz * tz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # features._L_omega_coefficient: a series below θ = 1e-4.
+        c = np.where(
+            th < 1e-4,
+            1.0 / 12.0 + th**2 / 720.0,
+            (1.0 - 0.5 * th / np.tan(0.5 * th)) / th**2,
+        )
+        L = np.zeros((len(x), 6, 6))
+        L[:, 0:3, 0:3] = R_CdC
+        L[:, 3, 0] = -1.0 / Z
+        L[:, 3, 2] = x / Z
+        L[:, 4, 1] = -1.0 / Z
+        L[:, 4, 2] = y / Z
+    L[:, 3, 3], L[:, 3, 4], L[:, 3, 5] = x * y, -(1.0 + x * x), y
+    L[:, 4, 3], L[:, 4, 4], L[:, 4, 5] = 1.0 + y * y, -x * y, -x
+    # The third row of L_ω, as features._L_omega_row3_scalar.
+    L[:, 5, 3] = -0.5 * ty + c * (tx * tz)
+    L[:, 5, 4] = 0.5 * tx + c * (ty * tz)
+    L[:, 5, 5] = 1.0 + c * (-ty * ty - tx * tx)
+    return L
+
+
+def _jacobians_paper(robot, R_WP, p_WP) -> np.ndarray:
+    """(N, m, 6) A (kinematics.jacobian) at N poses, in the paper's [v; ω]
+    column order (A @ TWIST_SWAP): row i is [u_iᵀ, (b_i × u_i)ᵀ], with the
+    cable vectors straight in P as kinematics._jacobian_scalar."""
+    q = p_WP[:, None, :] - robot.p_WA[None, :, :]  # (N, m, 3)
+    p = q @ R_WP + robot.p_PB  # rows: R_WPᵀ q_i + p_PB_i
+    d = np.sqrt((p * p).sum(axis=2, keepdims=True))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = p / np.where(d == 0.0, np.nan, d)  # 0/0 as the monitor: NaN
+    A = np.empty(p.shape[:2] + (6,))
+    A[..., 0:3] = u
+    A[..., 3:6] = np.cross(robot.p_PB, u)
+    return A
+
+
+def pinv_masked(A, rank_cap) -> np.ndarray:
+    """(N, 6, m) A⁺ of a stack (N, m, 6) whose slack rows are zeroed, equal
+    to the pseudo-inverse of the taut rows alone with zero columns at the
+    slack ones (what `pinv` gives on A[taut], with the same 1e-15 σ_max
+    cut-off). Only the rank_cap[k] (the number of taut rows) largest
+    singular values are kept: with fewer than 6 taut rows, the SVD of the
+    zero-padded matrix has 6 − rank_cap values at round-off (~1e-17 σ_max)
+    that A[taut]'s thin SVD does not have, and inverting one would be noise."""
+    u, s, vt = np.linalg.svd(A, full_matrices=False)
+    keep = (s > 1e-15 * s[:, :1]) & (np.arange(s.shape[1]) < rank_cap[:, None])
+    s_inv = np.divide(1.0, s, out=np.zeros_like(s), where=keep)
+    return vt.transpose(0, 2, 1) @ (s_inv[:, :, None] * u.transpose(0, 2, 1))
+
+
+def stability_batch(
+    true_robot,
+    nominal_robot,
+    true_X_PC,
+    nominal_X_PC,
+    X_WT,
+    X_CdT,
+    tau_t: float,
+    signals: dict,
+    taut=None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """StabilityMonitor.criterion at every sample of logged signals, at once:
+    (min_eig (N,), n_taut (N,) int), with min_eig the smallest eigenvalue of
+    the symmetric part of Π (eq. 10) and n_taut the number of taut cables.
+
+    signals holds the logs by their closed_loop names: p_WP, quat_WP (true
+    pose), p_WP_hat, quat_WP_hat (estimate), features (N×6), depth (N,),
+    theta_u_CdC (N×3) and tension_measured (N×m). X_WT is the tag's fixed
+    pose, X_CdT the desired one; the models are as the monitor's (true robot
+    and X_PC for L_s, A_d, A; nominal ones for Â_d, Â).
+
+    Taut, as the monitor: τ_mi ≥ τ_t, so a NaN reading is slack. `taut`
+    (N×m bool), if given, is used instead (analysis/metrics passes
+    taut_cables'). Slack rows are zeroed in A and Â, which gives the Π of
+    the monitor's removed rows (see pinv_masked). A sample whose Π is not
+    finite (a non-finite pose or reading, a singular L̂_s) gives NaN, where
+    the monitor would raise.
+    """
+    p_WP = np.asarray(signals["p_WP"], dtype=float).reshape(-1, 3)
+    n = len(p_WP)
+    R_WP = _rotations_from_quaternions(signals["quat_WP"])
+    R_WP_hat = _rotations_from_quaternions(signals["quat_WP_hat"])
+    p_WP_hat = np.asarray(signals["p_WP_hat"], dtype=float).reshape(n, 3)
+    s = np.asarray(signals["features"], dtype=float).reshape(n, 6)
+    Z = np.asarray(signals["depth"], dtype=float).reshape(n)
+    tu = np.asarray(signals["theta_u_CdC"], dtype=float).reshape(n, 3)
+    tau_m = np.asarray(signals["tension_measured"], dtype=float)
+    if taut is None:
+        with np.errstate(invalid="ignore"):
+            taut = tau_m >= tau_t
+    taut = np.asarray(taut, dtype=bool).reshape(n, true_robot.num_cables)
+    n_taut = taut.sum(axis=1)
+    if n == 0:  # a run that logged nothing
+        return np.empty(0), n_taut.astype(int)
+
+    # The true features: X_CT = X_PC⁻¹ X_WP⁻¹ X_WT, X_CdC = X_CdT X_CT⁻¹.
+    X_CP = true_X_PC.inverse()
+    R_CP, p_CP = X_CP.rotation().matrix(), X_CP.translation()
+    R_WT, p_WT = X_WT.rotation().matrix(), X_WT.translation()
+    R_CdT = X_CdT.rotation().matrix()
+    R_PW = R_WP.transpose(0, 2, 1)
+    R_CT = R_CP @ R_PW @ R_WT
+    p_CT = (R_CP @ (R_PW @ (p_WT - p_WP)[:, :, None]))[:, :, 0] + p_CP
+    R_CdC = R_CdT @ R_CT.transpose(0, 2, 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_t, y_t = p_CT[:, 0] / p_CT[:, 2], p_CT[:, 1] / p_CT[:, 2]
+    L_s = _interaction_matrices(R_CdC, _theta_u_batch(R_CdC), x_t, y_t, p_CT[:, 2])
+    # L̂_s⁻¹ from the measured features: R̂_CdC = exp([θu]×), its θu again.
+    R_hat = _rotations_from_theta_u(tu)
+    L_hat = _interaction_matrices(R_hat, _theta_u_batch(R_hat), s[:, 3], s[:, 4], Z)
+    A = _jacobians_paper(true_robot, R_WP, p_WP) * taut[:, :, None]
+    A_hat = _jacobians_paper(nominal_robot, R_WP_hat, p_WP_hat) * taut[:, :, None]
+
+    ok = (
+        np.isfinite(L_s).all(axis=(1, 2))
+        & np.isfinite(L_hat).all(axis=(1, 2))
+        & np.isfinite(A).all(axis=(1, 2))
+        & np.isfinite(A_hat).all(axis=(1, 2))
+    )
+    ok[ok] = np.linalg.det(L_hat[ok]) != 0.0
+    # The other samples get harmless stand-ins, and NaN at the end.
+    bad = ~ok[:, None, None]
+    L_s, A, A_hat = (np.where(bad, 0.0, M) for M in (L_s, A, A_hat))
+    L_hat = np.where(bad, np.eye(6), L_hat)
+    A_d_inv = np.linalg.inv(adjoint_matrix(true_X_PC))
+    A_d_hat = adjoint_matrix(nominal_X_PC)
+    Pi = (
+        L_s @ A_d_inv @ pinv_masked(A, n_taut) @ A_hat @ A_d_hat @ np.linalg.inv(L_hat)
+    )  # eq. 10
+    ok &= np.isfinite(Pi).all(axis=(1, 2))
+    Pi[~ok] = 0.0
+    min_eig = np.linalg.eigvalsh(0.5 * (Pi + Pi.transpose(0, 2, 1)))[:, 0]
+    min_eig[~ok] = np.nan
+    return min_eig, n_taut.astype(int)

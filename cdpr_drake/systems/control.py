@@ -1,0 +1,332 @@
+"""The control blocks of paper Fig. 4: VisualServoLaw, Adjoint, CableJacobian
+and PoseEstimator.
+
+Twist order. Every twist on a port is a Drake spatial velocity [ω; v]. The
+paper's (and ViSP's) [v; ω] appears only inside VisualServoLaw, which computes
+eq. 2 in that order and converts its output once; `TWIST_SWAP` is the matrix
+of that conversion, for code that works with matrices (e.g. stability.py).
+
+Timing. VisualServoLaw and PoseEstimator are discrete (the 25 Hz controller)
+and hold their outputs in discrete state between updates; Adjoint and
+CableJacobian are stateless maps of their held inputs. All discrete updates at
+one instant read the state from before that instant, so at update k the
+PoseEstimator integrates the twist commanded at k − 1, i.e. the one that the
+winches applied over the last period, and its new state is the estimate of the
+pose at k.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
+
+from cdpr_drake.common.errors import ConfigError, non_negative_number, positive_number
+from cdpr_drake.model.control import (
+    TWIST_SWAP,
+    AdaptiveGain,
+    adjoint_matrix,
+    quaternion_product,
+    rigid_transform,
+    rotation_from_theta_u,
+    rotation_rows_from_quaternion,
+    se3_exp_scalar,
+)
+from cdpr_drake.model.features import drake_twist, interaction_matrix_inverse
+from cdpr_drake.model.kinematics import jacobian
+from cdpr_drake.model.robot import Robot
+from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+
+
+class VisualServoLaw(DiscreteLeafSystem):
+    """The 2½D visual servoing law, eq. 2. Discrete, period `period` (25 Hz).
+
+    Input ports:
+      features (6): s = [p_CdC, x_o, y_o, θu_z].
+      depth (1): Z, depth of the target centre in C, m.
+      theta_u_CdC (3): θu of R_CdC.
+      visible (1): 1.0 if the target was detected, else 0.0.
+    Output port:
+      V_C_C (6): commanded camera twist [ω; v] in C (Drake order), held.
+
+    At each update, with e = s − s* and L̂_s built from the current features
+    (x, y from s, Z from depth, R_CdC from theta_u_CdC):
+
+      v_c = −λ L̂_s⁻¹ e           (eq. 2, paper order [v; ω])
+      V_C_C = [ω; v] of v_c       (the one place where the order changes)
+
+    λ is lambda_gain, or λ(‖e‖) of `adaptive` (an AdaptiveGain) when given,
+    which then replaces lambda_gain. While the target is not visible the
+    output is zero, which stops the winches (Fig. 4 has no other fallback).
+
+    `offset` delays the updates to t = offset + k · period, to model the
+    processing latency after the camera's exposure (closed_loop.py).
+
+    The twist is computed from the inputs at the update and held in discrete
+    state, so the output has no direct feedthrough: this is the sampled
+    controller, and it breaks the camera → controller → plant loop. The state
+    starts at zero, so the output is zero until the first update (t = 0).
+    """
+
+    def __init__(
+        self,
+        period: float,
+        lambda_gain: float,
+        s_desired,
+        adaptive: AdaptiveGain | None = None,
+        offset: float = 0.0,
+    ):
+        super().__init__()
+        self._period = positive_number(period, "period")
+        self._offset = non_negative_number(offset, "offset")
+        self._lambda = positive_number(lambda_gain, "lambda_gain")
+        s_star = np.asarray(s_desired, dtype=float)
+        if s_star.shape != (6,) or not np.all(np.isfinite(s_star)):
+            raise ConfigError(
+                f"s_desired: expected 6 finite numbers, got {np.shape(s_desired)}"
+            )
+        self._s_desired = s_star
+        if adaptive is not None:
+            adaptive.validate()
+            adaptive = dataclasses.replace(adaptive)  # a copy: no later edits
+        self._adaptive = adaptive
+
+        self.features_input = self.DeclareVectorInputPort("features", 6)
+        self.depth_input = self.DeclareVectorInputPort("depth", 1)
+        self.theta_u_CdC_input = self.DeclareVectorInputPort("theta_u_CdC", 3)
+        self.visible_input = self.DeclareVectorInputPort("visible", 1)
+        self._V_index = self.DeclareDiscreteState(6)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period, offset_sec=self._offset, update=self._update
+        )
+        self.V_C_C_output = self.DeclareStateOutputPort("V_C_C", self._V_index)
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def s_desired(self) -> np.ndarray:
+        return self._s_desired.copy()
+
+    def gain(self, e_norm: float) -> float:
+        """λ for an error of norm e_norm."""
+        if self._adaptive is None:
+            return self._lambda
+        return self._adaptive(e_norm)
+
+    def camera_twist(self, s, Z, tu) -> np.ndarray:
+        """V_C_C ([ω; v], Drake order) for features s, depth Z and θu(R_CdC)."""
+        e = s - self._s_desired
+        L_s_hat_inv = interaction_matrix_inverse(
+            rotation_from_theta_u(tu), s[3], s[4], Z
+        )
+        lam = self.gain(math.sqrt(float(e @ e)))
+        v_c = -lam * (L_s_hat_inv @ e)  # eq. 2, [v; ω]
+        return drake_twist(v_c)
+
+    def _update(self, context, discrete_state):
+        V = discrete_state.get_mutable_vector(self._V_index)
+        if self.visible_input.Eval(context)[0] < 0.5:
+            V.SetZero()
+            return
+        V.set_value(
+            self.camera_twist(
+                self.features_input.Eval(context),
+                self.depth_input.Eval(context)[0],
+                self.theta_u_CdC_input.Eval(context),
+            )
+        )
+
+
+class Adjoint(DiscreteLeafSystem):
+    """Camera twist to platform twist, eq. 3–4, with the estimated (nominal)
+    camera mount X_PC. Stateless, direct feedthrough.
+
+    Input port:
+      V_C_C (6): camera twist [ω; v] in C.
+    Output port:
+      V_P_P (6): platform twist [ω; v] in P.
+
+    Eq. 4 in the paper's order is [v_P; ω_P] = Â_d [v_C; ω_C] with
+    Â_d = [[R_PC, [p_PC]× R_PC], [0, R_PC]]. In Drake's order the same map is
+
+      V_P_P = [[R_PC, 0], [[p_PC]× R_PC, R_PC]] V_C_C       (eq. 3)
+
+    i.e. ω_P = R_PC ω_C and v_P = R_PC v_C + p_PC × ω_P: the twist of P when C
+    moves rigidly with it.
+    """
+
+    def __init__(self, X_PC: RigidTransform):
+        super().__init__()
+        self._X_PC = rigid_transform(X_PC, "X_PC")
+        self._A_d = TWIST_SWAP @ adjoint_matrix(self._X_PC) @ TWIST_SWAP
+        self.V_C_C_input = self.DeclareVectorInputPort("V_C_C", 6)
+        # Recompute only when the (held) input changes, not at every
+        # integrator stage of the continuous plant.
+        self.V_P_P_output = self.DeclareVectorOutputPort(
+            "V_P_P",
+            6,
+            self._calc_V_P_P,
+            prerequisites_of_calc={
+                self.input_port_ticket(self.V_C_C_input.get_index())
+            },
+        )
+
+    @property
+    def X_PC(self) -> RigidTransform:
+        return self._X_PC
+
+    def _calc_V_P_P(self, context, output):
+        output.set_value(self._A_d @ self.V_C_C_input.Eval(context))  # eq. 3
+
+
+class CableJacobian(DiscreteLeafSystem):
+    """Platform twist to cable velocities, eq. 5–6, with the nominal robot and
+    the estimated pose. Stateless, direct feedthrough.
+
+    Input ports:
+      V_P_P (6): platform twist [ω; v] in P.
+      X_WP_hat (abstract RigidTransform): estimated platform pose.
+    Output port:
+      cable_velocity (m): l̇ = Â V_P_P, m/s, positive lengthens.
+
+    Â = kinematics.jacobian(robot, X_WP_hat), whose row i is
+    [(b_i × u_i)ᵀ, u_iᵀ]: eq. 6 with its column blocks in Drake's order.
+    """
+
+    def __init__(self, robot: Robot):
+        super().__init__()
+        if not isinstance(robot, Robot):
+            raise ConfigError(f"robot: expected a Robot, got {type(robot).__name__}")
+        self._robot = robot
+        m = robot.num_cables
+        self.V_P_P_input = self.DeclareVectorInputPort("V_P_P", 6)
+        self.X_WP_hat_input = self.DeclareAbstractInputPort(
+            "X_WP_hat", AbstractValue.Make(RigidTransform())
+        )
+        self.cable_velocity_output = self.DeclareVectorOutputPort(
+            "cable_velocity",
+            m,
+            self._calc_cable_velocity,
+            prerequisites_of_calc={
+                self.input_port_ticket(self.V_P_P_input.get_index()),
+                self.input_port_ticket(self.X_WP_hat_input.get_index()),
+            },
+        )
+
+    def _calc_cable_velocity(self, context, output):
+        A_hat = jacobian(self._robot, self.X_WP_hat_input.Eval(context))  # eq. 6
+        output.set_value(A_hat @ self.V_P_P_input.Eval(context))  # eq. 5
+
+
+class PoseEstimator(DiscreteLeafSystem):
+    """Coarse platform pose estimate by integrating the commanded platform
+    twist from the known initial pose (paper Sec. II). Discrete, period
+    `period` (25 Hz).
+
+    Input ports:
+      V_P_P (6): commanded platform twist [ω; v] in P.
+      X_WP_correction (abstract RigidTransform): only if with_correction.
+      correction_valid (1): only if with_correction; 1.0 to use the correction.
+    Output ports:
+      X_WP_hat (abstract RigidTransform): estimated pose, held.
+      p_WP_hat (3): its translation, held.
+      quat_WP_hat (4): its rotation as a unit quaternion (w, x, y, z), held.
+
+    Update (T = period):
+
+      X_WP_hat(k+1) = X_WP_hat(k) · exp(V_P_P T)
+
+    with the exact SE(3) exponential of the body twist (`se3_exp`), so a
+    constant twist gives the exact screw motion and the estimate stays on
+    SE(3); the quaternion is renormalised at each step against round-off.
+    When correction_valid is 1 at an update, X_WP_correction becomes the new
+    estimate instead (no integration on that step: the correction is taken as
+    the pose at that instant). State: quaternion (4) and translation (3), two
+    discrete groups, starting at X_WP0. The outputs are the state, so there
+    is no direct feedthrough.
+    """
+
+    def __init__(
+        self,
+        period: float,
+        X_WP0: RigidTransform,
+        with_correction: bool = False,
+        offset: float = 0.0,
+    ):
+        super().__init__()
+        self._period = positive_number(period, "period")
+        self._offset = non_negative_number(offset, "offset")
+        X_WP0 = rigid_transform(X_WP0, "X_WP0")
+        q0 = X_WP0.rotation().ToQuaternion().wxyz()
+        self._quat_index = self.DeclareDiscreteState(q0)
+        self._p_index = self.DeclareDiscreteState(X_WP0.translation())
+
+        self.V_P_P_input = self.DeclareVectorInputPort("V_P_P", 6)
+        self._with_correction = bool(with_correction)
+        if self._with_correction:
+            self.X_WP_correction_input = self.DeclareAbstractInputPort(
+                "X_WP_correction", AbstractValue.Make(RigidTransform())
+            )
+            self.correction_valid_input = self.DeclareVectorInputPort(
+                "correction_valid", 1
+            )
+        else:
+            self.X_WP_correction_input = None
+            self.correction_valid_input = None
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period, offset_sec=self._offset, update=self._update
+        )
+        self.X_WP_hat_output = self.DeclareAbstractOutputPort(
+            "X_WP_hat",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_X_WP_hat,
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self.p_WP_hat_output = self.DeclareStateOutputPort("p_WP_hat", self._p_index)
+        self.quat_WP_hat_output = self.DeclareStateOutputPort(
+            "quat_WP_hat", self._quat_index
+        )
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    def set_pose(self, context, X_WP: RigidTransform) -> None:
+        """Sets the estimate in `context` (e.g. a new initial pose)."""
+        state = context.get_mutable_discrete_state()
+        state.set_value(self._quat_index, X_WP.rotation().ToQuaternion().wxyz())
+        state.set_value(self._p_index, X_WP.translation())
+
+    def _update(self, context, discrete_state):
+        q_state = discrete_state.get_mutable_vector(self._quat_index)
+        p_state = discrete_state.get_mutable_vector(self._p_index)
+        q = context.get_discrete_state(self._quat_index).get_value()
+        p = context.get_discrete_state(self._p_index).get_value()
+        if (
+            self._with_correction
+            and self.correction_valid_input.Eval(context)[0] >= 0.5
+        ):
+            X = self.X_WP_correction_input.Eval(context)
+            q_new = X.rotation().ToQuaternion().wxyz()
+            # Same rotation, but no sign jump in the logged quaternion.
+            q_state.set_value(-q_new if q_new @ q < 0.0 else q_new)
+            p_state.set_value(X.translation())
+            return
+        # Scalar arithmetic on Python floats, except the 3×3 product
+        # and the dot product, which stay numpy's for their rounding.
+        dq, dp = se3_exp_scalar(self.V_P_P_input.Eval(context), self._period)
+        q = q.tolist()
+        q_new = np.array(quaternion_product(q, dq))
+        q_new /= math.sqrt(float(q_new @ q_new))
+        R_WP = np.array(rotation_rows_from_quaternion(q))
+        q_state.set_value(q_new)
+        p_state.set_value(p + R_WP @ np.array(dp))
+
+    def _calc_X_WP_hat(self, context, output):
+        q = context.get_discrete_state(self._quat_index).get_value()
+        p = context.get_discrete_state(self._p_index).get_value()
+        R_WP = np.array(rotation_rows_from_quaternion(q.tolist()))
+        output.set_value(RigidTransform(RotationMatrix(R_WP), p))

@@ -1,0 +1,193 @@
+"""The FeatureExtraction block of the paper's Fig. 4: AprilTag detection,
+PnP, and the 2½D features (cdpr_drake.features)."""
+
+import cv2
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.sensors import ImageRgba8U
+
+from cdpr_drake.common.errors import ConfigError
+from cdpr_drake.model.camera import CameraConfig
+from cdpr_drake.model.features import features_with_rotation
+from cdpr_drake.model.tag import tag_corners_T, tag_dictionary
+from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+
+
+def make_detector() -> cv2.aruco.ArucoDetector:
+    """ArUco's detector for AprilTag 36h11 with sub-pixel corner refinement."""
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    # The edge of the white quiet zone against the darker floor is a
+    # candidate square too, nested 2 cells outside the black one; at the
+    # default 0.125 ArUco merges the two and keeps the wrong one (seen here
+    # at the desired pose).
+    params.minMarkerDistanceRate = 0.05
+    # One adaptive threshold, not ArUco's three (windows 3, 13, 23 px): 0.6 ms
+    # a frame instead of 1.4, the same corners on the rendered test poses.
+    # 23 px is wider than a cell at the closest view (15 px at 0.26 m), so
+    # the window always spans the black border and the white around it.
+    params.adaptiveThreshWinSizeMin = 23
+    params.adaptiveThreshWinSizeMax = 23
+    return cv2.aruco.ArucoDetector(tag_dictionary(), params)
+
+
+def detect_tag_corners(detector, image_gray: np.ndarray, tag_id: int):
+    """The 4 corners (4×2 px, ArUco's order) of tag `tag_id`, or None."""
+    corners, ids, _ = detector.detectMarkers(image_gray)
+    if ids is None:
+        return None
+    for c, i in zip(corners, ids.reshape(-1), strict=True):
+        if i == tag_id:
+            return c.reshape(4, 2).astype(float)
+    return None
+
+
+def tag_pose_from_corners(corners_px, K: np.ndarray, tag_size: float):
+    """X_CT from the 4 corners by solvePnP (SOLVEPNP_IPPE_SQUARE), or None."""
+    return _tag_pose(corners_px, K, tag_corners_T(tag_size))
+
+
+def _tag_pose(corners_px, K: np.ndarray, p_TQ: np.ndarray):
+    """tag_pose_from_corners with the object points p_TQ (4×3) given."""
+    ok, rvec, tvec = cv2.solvePnP(
+        p_TQ,
+        np.asarray(corners_px, dtype=float).reshape(4, 1, 2),
+        K,
+        None,
+        flags=cv2.SOLVEPNP_IPPE_SQUARE,
+    )
+    if not ok:
+        return None
+    R, _ = cv2.Rodrigues(rvec)
+    return RigidTransform(RotationMatrix(R), tvec.reshape(3))
+
+
+# Layout of the discrete state.
+_S, _Z, _TU, _O, _VIS, _X = (
+    slice(0, 6),
+    slice(6, 7),
+    slice(7, 10),
+    slice(10, 12),
+    slice(12, 13),
+    slice(13, 25),
+)
+
+
+class FeatureExtraction(DiscreteLeafSystem):
+    """Detects the tag, estimates its pose and computes the 2½D features.
+
+    Input ports, by `source`:
+      "image": rgb_image (abstract ImageRgba8U), e.g. from
+        camera.add_rendered_camera. The tag is found by
+        cv2.aruco.ArucoDetector (AprilTag 36h11, sub-pixel refinement).
+      "corners": corners_px (8, ArUco's corner order) and corners_visible
+        (1), from camera.GeometricCamera.
+    Output ports (all from the discrete state, no direct feedthrough):
+      features (6): s = [p_CdC, x_o, y_o, θu_z]
+      depth (1): Z = p_CT.z
+      theta_u_CdC (3): θu of R_CdC
+      image_point (2): (x_o, y_o), normalised
+      visible (1): 1.0 if the tag was found in the last frame, else 0.0
+      X_CT (abstract RigidTransform): the tag pose in the camera
+
+    Rate: periodic, at the camera period (and at initialisation), `offset`
+    seconds after the camera's exposures (processing latency; closed_loop.py
+    explains why a sampled chain needs it).
+
+    Equations: X_CT = solvePnP(IPPE_SQUARE) of the four corners with the
+    known tag size; X_CdC = X_CdT · X_CT⁻¹; s as in cdpr_drake.features.
+    When the tag is not found the last values are held and visible = 0.
+    Before the first detection the outputs are those of X_CT = X_CdT (s = s*,
+    so a servo law that ignores `visible` commands nothing).
+    """
+
+    def __init__(
+        self, config: CameraConfig, source: str | None = None, offset: float = 0.0
+    ):
+        super().__init__()
+        if not offset >= 0:
+            raise ConfigError(f"offset: expected a number ≥ 0, got {offset}")
+        config.validate()
+        if source is None:
+            source = "image" if config.mode == "rendered" else "corners"
+        if source not in ("image", "corners"):
+            raise ConfigError(
+                f"FeatureExtraction source: expected 'image' or 'corners', "
+                f"got {source!r}"
+            )
+        self.source = source
+        self._K = config.K()
+        self._tag_size = config.tag_size_m
+        self._tag_id = config.tag_id
+        self._X_CdT = config.X_CdT_transform()
+        self._p_TQ = tag_corners_T(self._tag_size)  # the PnP's object points
+        if source == "image":
+            self._detector = make_detector()
+            k = config.intrinsics
+            self.rgb_image_input = self.DeclareAbstractInputPort(
+                "rgb_image", AbstractValue.Make(ImageRgba8U(k.width, k.height))
+            )
+        else:
+            self.corners_input = self.DeclareVectorInputPort("corners_px", 8)
+            self.corners_visible_input = self.DeclareVectorInputPort(
+                "corners_visible", 1
+            )
+
+        self._state = self.DeclareDiscreteState(self._state_vector(self._X_CdT, 0.0))
+        ticket = {self.discrete_state_ticket(self._state)}
+        self.features_output = self._declare_slice("features", _S, ticket)
+        self.depth_output = self._declare_slice("depth", _Z, ticket)
+        self.theta_u_output = self._declare_slice("theta_u_CdC", _TU, ticket)
+        self.image_point_output = self._declare_slice("image_point", _O, ticket)
+        self.visible_output = self._declare_slice("visible", _VIS, ticket)
+        self.X_CT_output = self.DeclareAbstractOutputPort(
+            "X_CT",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_X_CT,
+            ticket,
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, offset, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+
+    def _declare_slice(self, name, sl, ticket):
+        size = sl.stop - sl.start
+
+        def calc(context, output):
+            output.SetFromVector(context.get_discrete_state(self._state).value()[sl])
+
+        return self.DeclareVectorOutputPort(name, size, calc, ticket)
+
+    def _state_vector(self, X_CT: RigidTransform, visible: float) -> np.ndarray:
+        s, Z, _, _, tu = features_with_rotation(X_CT, self._X_CdT)
+        s = s.tolist()
+        # One array from floats: np.concatenate of six pieces cost
+        # more than the features.
+        return np.array(
+            [*s, Z, *tu, s[3], s[4], visible, *X_CT.GetAsMatrix34().ravel().tolist()]
+        )
+
+    def corners(self, context):
+        """The tag corners (4×2 px) in the current input, or None."""
+        if self.source == "corners":
+            if self.corners_visible_input.Eval(context)[0] < 0.5:
+                return None
+            return self.corners_input.Eval(context).reshape(4, 2)
+        image = self.rgb_image_input.Eval(context)
+        gray = cv2.cvtColor(image.data, cv2.COLOR_RGBA2GRAY)
+        return detect_tag_corners(self._detector, gray, self._tag_id)
+
+    def _update(self, context, discrete_state):
+        x = discrete_state.get_mutable_vector(self._state)
+        corners = self.corners(context)
+        X_CT = None
+        if corners is not None:
+            X_CT = _tag_pose(corners, self._K, self._p_TQ)
+        if X_CT is None or X_CT.translation()[2] <= 0.0:
+            x.SetAtIndex(_VIS.start, 0.0)  # hold the rest
+            return
+        x.SetFromVector(self._state_vector(X_CT, 1.0))
+
+    def _calc_X_CT(self, context, output):
+        X = context.get_discrete_state(self._state).value()[_X].reshape(3, 4)
+        output.set_value(RigidTransform(X))

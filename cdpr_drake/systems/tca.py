@@ -1,0 +1,85 @@
+"""The tension correction algorithm (TCA) of paper Sec. III, eq. 11."""
+
+import numpy as np
+
+from cdpr_drake.common.errors import ConfigError, finite_number
+from cdpr_drake.model.tca import tension_correction
+from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+
+
+class TensionCorrection(DiscreteLeafSystem):
+    """Cable velocity correction from measured tensions, eq. 11. Discrete, its
+    own period `period` (the TCA loop: 25 Hz in the paper's experiments, up
+    to 512 Hz).
+
+    Input port:
+      tension_measured (m): measured cable tensions τ_m, N.
+    Output port:
+      cable_velocity_correction (m): δl̇ ≤ 0, m/s, held between updates.
+
+    Parameters: tau_threshold τ_t (N, the tension under which a cable counts
+    as slack; the paper uses 1 N), k_c (m/(N·s), ≥ 0; the paper uses 0.04)
+    and enabled (False: the output is always zero and no event is declared,
+    which is the "VS without TCA" experiments).
+
+    The correction is computed from the tensions at each update and held in
+    discrete state (starting at zero), so the output has no direct
+    feedthrough from the sensors.
+    """
+
+    def __init__(
+        self,
+        period: float,
+        num_cables: int,
+        tau_threshold: float,
+        k_c: float,
+        enabled: bool = True,
+        offset: float = 0.0,
+    ):
+        super().__init__()
+        period = finite_number(period, "period")
+        if period <= 0:
+            raise ConfigError(f"period: expected a positive number, got {period}")
+        if (
+            isinstance(num_cables, bool)
+            or not isinstance(num_cables, int | np.integer)
+            or num_cables < 1
+        ):
+            raise ConfigError(
+                f"num_cables: expected a positive integer, got {num_cables!r}"
+            )
+        self._tau_t = finite_number(tau_threshold, "tau_threshold")
+        self._k_c = finite_number(k_c, "k_c")
+        if self._k_c < 0:
+            raise ConfigError(f"k_c: expected a non-negative number, got {k_c}")
+        offset = finite_number(offset, "offset")
+        if offset < 0:
+            raise ConfigError(f"offset: expected a number ≥ 0, got {offset}")
+        self._period = period
+        self._enabled = bool(enabled)
+        m = int(num_cables)
+
+        self.tension_measured_input = self.DeclareVectorInputPort("tension_measured", m)
+        self._correction_index = self.DeclareDiscreteState(m)
+        if self._enabled:
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                period_sec=period, offset_sec=offset, update=self._update
+            )
+        self.cable_velocity_correction_output = self.DeclareStateOutputPort(
+            "cable_velocity_correction", self._correction_index
+        )
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def enabled(self) -> bool:
+        return self._enabled
+
+    def _update(self, context, discrete_state):
+        discrete_state.get_mutable_vector(self._correction_index).set_value(
+            tension_correction(
+                self.tension_measured_input.Eval(context), self._tau_t, self._k_c
+            )
+        )

@@ -1,0 +1,166 @@
+"""Bad input through the real command line: every case must exit with status
+2 and one line on stderr that names the field, with no traceback and no run
+directory left behind.
+
+The corpus is tests/data/bad_scenarios/*.yaml; the first line of each file is
+`# expect: <fragment of the message>`. Robot files it refers to are in its
+robots/ folder, relative to the corpus (the commands run there). The cases
+run concurrently (each is a fresh interpreter, about a second of imports).
+"""
+
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+CORPUS = Path(__file__).parents[1] / "data" / "bad_scenarios"
+SCENARIOS = sorted(CORPUS.glob("*.yaml"))
+NOT_UTF8 = b"\xff\xfe\x00 not text"
+
+# Other entry points and command-line mistakes: (name, argv, fragment). TMP
+# is replaced by a temporary folder holding the files made by _make_files.
+COMMANDS = [
+    (
+        "missing_scenario_file",
+        ["run", "--scenario-file", "TMP/missing.yaml"],
+        "scenario: cannot read file TMP/missing.yaml (No such file or directory)",
+    ),
+    (
+        "scenario_file_is_a_folder",
+        ["run", "--scenario-file", "TMP/folder.yaml"],
+        "scenario: cannot read file TMP/folder.yaml (Is a directory)",
+    ),
+    (
+        "scenario_file_not_utf8",
+        ["run", "--scenario-file", "TMP/binary.yaml"],
+        "scenario: cannot read file TMP/binary.yaml (not UTF-8 text)",
+    ),
+    (
+        "robot_not_utf8",
+        ["run", "E4", "--set", "robot=TMP/binary.yaml"],
+        "robot: cannot read file TMP/binary.yaml (not UTF-8 text)",
+    ),
+    ("unknown_experiment", ["run", "E9"], "experiment: expected one of"),
+    (
+        "name_and_file",
+        ["run", "E4", "--scenario-file", "unknown_key.yaml"],
+        "experiment: give a name or --scenario-file, not both",
+    ),
+    ("duration_nan", ["run", "E4", "--duration", "nan"], "--duration: expected"),
+    ("duration_inf", ["run", "E4", "--duration", "inf"], "--duration: expected"),
+    ("duration_negative", ["run", "E4", "--duration", "-2"], "--duration: expected"),
+    ("duration_not_a_number", ["run", "E4", "--duration", "two"], "--duration"),
+    ("log_rate_zero", ["run", "E4", "--log-rate", "0"], "--log-rate: expected"),
+    ("seed_negative", ["run", "E4", "--seed", "-3"], "seed: expected 0 to"),
+    ("set_without_value", ["run", "E4", "--set", "tca.k_c"], "--set: expected"),
+    ("set_unknown_key", ["run", "E4", "--set", "tca.gain=1"], "scenario.tca.gain"),
+    ("set_nan", ["run", "E4", "--set", "lambda_gain=.nan"], "scenario.lambda_gain"),
+    ("set_wrong_shape", ["run", "E4", "--set", "slack_cables=3"], "slack_cables"),
+    ("unknown_option", ["run", "E4", "--fast"], "unrecognized arguments: --fast"),
+    ("unknown_command", ["fly"], "invalid choice: 'fly'"),
+    ("diagram_unknown", ["diagram", "E9", "--out", "TMP/d.dot"], "experiment:"),
+    (
+        "diagram_bad_file",
+        ["diagram", "unknown_key.yaml", "--out", "TMP/d.dot"],
+        "scenario.durration_s: unknown key",
+    ),
+    (
+        "plant_demo_bad_robot",
+        ["plant-demo", "--robot", "robots/zero_mass.yaml", "--no-plot"],
+        "robot.mass_kg: expected a positive",
+    ),
+    (
+        "plant_demo_robot_not_utf8",
+        ["plant-demo", "--robot", "TMP/binary.yaml", "--no-plot"],
+        "robot: cannot read file TMP/binary.yaml",
+    ),
+    ("plant_demo_duration", ["plant-demo", "--duration", "0"], "--duration"),
+]
+if os.geteuid() != 0:  # root reads a file without read permission
+    COMMANDS.append(
+        (
+            "scenario_file_unreadable",
+            ["run", "--scenario-file", "TMP/secret.yaml"],
+            "scenario: cannot read file TMP/secret.yaml (Permission denied)",
+        )
+    )
+
+
+def _expected(path: Path) -> str:
+    first = path.read_text().splitlines()[0]
+    assert first.startswith("# expect: "), path.name
+    return first[len("# expect: ") :]
+
+
+def _make_files(tmp: Path) -> None:
+    (tmp / "folder.yaml").mkdir()
+    (tmp / "binary.yaml").write_bytes(NOT_UTF8)
+    secret = tmp / "secret.yaml"
+    secret.write_text("duration_s: 1.0\n")
+    secret.chmod(0)
+
+
+def _cli(argv, out: Path):
+    return subprocess.run(
+        [sys.executable, "-m", "cdpr_drake", *argv],
+        cwd=CORPUS,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[2])},
+    )
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """Runs every case once, concurrently; {name: (argv, completed process)}."""
+    tmp = tmp_path_factory.mktemp("bad_input")
+    _make_files(tmp)
+    jobs = {}
+    for path in SCENARIOS:
+        out = tmp / "runs" / path.stem
+        argv = ["run", "--scenario-file", path.name, "--no-record"]
+        jobs[path.stem] = [*argv, "--out", str(out)]
+    for name, argv, _ in COMMANDS:
+        argv = [a.replace("TMP", str(tmp)) for a in argv]
+        if argv[0] in ("run", "plant-demo") and "--out" not in argv:
+            argv += ["--no-record", "--out", str(tmp / "runs" / name)]
+        jobs[name] = argv
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
+        done = {k: pool.submit(_cli, argv, tmp) for k, argv in jobs.items()}
+        yield tmp, {k: (jobs[k], f.result()) for k, f in done.items()}
+
+
+def _check(tmp, name, argv, process, fragment):
+    fragment = fragment.replace("TMP", str(tmp))
+    lines = process.stderr.strip().splitlines()
+    assert process.returncode == 2, (argv, process.stderr)
+    assert len(lines) == 1, process.stderr
+    assert "Traceback" not in process.stderr
+    assert fragment in lines[0], lines[0]
+    # Bad input is refused before anything is written.
+    assert not (tmp / "runs" / name).exists()
+
+
+def test_the_corpus_is_large_enough():
+    assert len(SCENARIOS) >= 30
+    assert len({_expected(p) for p in SCENARIOS}) >= 30
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_bad_scenario_file(results, path):
+    tmp, by_name = results
+    argv, process = by_name[path.stem]
+    _check(tmp, path.stem, argv, process, _expected(path))
+
+
+@pytest.mark.parametrize(
+    "name, fragment", [(n, f) for n, _, f in COMMANDS], ids=[c[0] for c in COMMANDS]
+)
+def test_bad_command_line(results, name, fragment):
+    tmp, by_name = results
+    argv, process = by_name[name]
+    _check(tmp, name, argv, process, fragment)
