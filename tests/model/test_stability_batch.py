@@ -10,7 +10,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from cdpr_drake.model import features
 from cdpr_drake.model.control import rotation_rows_from_quaternion
 from cdpr_drake.model.scenario import load_scenario, make_models
-from cdpr_drake.model.stability import pinv_masked
+from cdpr_drake.model.stability import pinv, pinv_masked
 from cdpr_drake.simulation.closed_loop import simulate, stability_signals
 from cdpr_drake.systems.stability import StabilityMonitor
 
@@ -145,7 +145,7 @@ def test_zeroed_rows_give_the_pseudo_inverse_of_the_removed_rows(n_taut):
     taut = np.zeros((40, 8), dtype=bool)
     for k in range(40):
         taut[k, RNG.choice(8, size=n_taut, replace=False)] = True
-    pinv = pinv_masked(A * taut[:, :, None], taut.sum(axis=1))
+    A_pinv = pinv_masked(A * taut[:, :, None], taut.sum(axis=1))
     for k in range(40):
         removed = pinv(A[k][taut[k]])
         expected = np.zeros((6, 8))
@@ -153,8 +153,8 @@ def test_zeroed_rows_give_the_pseudo_inverse_of_the_removed_rows(n_taut):
         # Round-off of two SVDs, relative to the size of A⁺ (a random A with
         # 6 rows can be ill-conditioned).
         tol = 1e-12 * max(1.0, np.abs(expected).max())
-        np.testing.assert_allclose(pinv[k], expected, rtol=0, atol=tol)
-        P = pinv[k] @ (A_hat[k] * taut[k][:, None])
+        np.testing.assert_allclose(A_pinv[k], expected, rtol=0, atol=tol)
+        P = A_pinv[k] @ (A_hat[k] * taut[k][:, None])
         P_removed = removed @ A_hat[k][taut[k]]
         np.testing.assert_allclose(P, P_removed, rtol=0, atol=tol)
         if n_taut < 6:
