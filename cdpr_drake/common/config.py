@@ -3,6 +3,13 @@
 `yaml_load_typed` (Drake) does the loading; when it refuses the input, its
 message does not always name the field, so `load_yaml` walks the raw YAML
 against the dataclass schema to say which field is wrong and what it expected.
+
+Loading checks the form of a document: YAML syntax, known keys, the type of
+each value, and that no number is .nan or .inf (no field of any schema takes
+them; refused here so that the message carries the YAML path). What the values
+mean (ranges, bounds, one field against another) is the `validate(where)` of
+each config dataclass, called after loading and by the systems that take a
+config: that is where a bound belongs.
 """
 
 import dataclasses

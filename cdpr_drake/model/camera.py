@@ -7,10 +7,16 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.sensors import CameraInfo
 
-from cdpr_drake.common.errors import ConfigError
-from cdpr_drake.model.kinematics import (
-    pose_from_xyz_rxyz_deg,
+from cdpr_drake.common.errors import (
+    ConfigError,
+    finite_number,
+    non_negative_number,
+    one_of,
+    positive_number,
+    random_seed,
+    whole_number,
 )
+from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg, xyz_rxyz_deg_from_pose
 from cdpr_drake.model.tag import tag_corners_T
 
 
@@ -22,10 +28,25 @@ class PoseConfig:
     xyz: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     rxyz_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
 
+    def validate(self, where: str = "pose") -> None:
+        """Refuses a pose that is not 3 + 3 finite numbers, naming the field."""
+        if not (_has_length(self.xyz, 3) and _has_length(self.rxyz_deg, 3)):
+            raise ConfigError(f"{where}: expected xyz and rxyz_deg of 3 numbers")
+        for name in ("xyz", "rxyz_deg"):
+            for i, value in enumerate(getattr(self, name)):
+                finite_number(value, f"{where}.{name}[{i}]")
+
     def to_rigid_transform(self, name: str = "pose") -> RigidTransform:
-        if len(self.xyz) != 3 or len(self.rxyz_deg) != 3:
-            raise ConfigError(f"{name}: xyz and rxyz_deg must have 3 numbers each")
+        """The pose as X (validated first; `name` is the field for errors)."""
+        self.validate(name)
         return pose_from_xyz_rxyz_deg(self.xyz, self.rxyz_deg)
+
+
+def _has_length(value, n: int) -> bool:
+    try:
+        return len(value) == n
+    except TypeError:  # a number, None: no length at all
+        return False
 
 
 @dataclasses.dataclass
@@ -38,6 +59,27 @@ class IntrinsicsConfig:
     fy: float = 400.0
     cx: float = 319.5
     cy: float = 239.5
+
+    def validate(self, where: str = "intrinsics") -> None:
+        """Refuses a bad image size, focal length or principal point, naming
+        the field."""
+        width = whole_number(self.width, f"{where}.width", minimum=1)
+        height = whole_number(self.height, f"{where}.height", minimum=1)
+        positive_number(self.fx, f"{where}.fx")
+        positive_number(self.fy, f"{where}.fy")
+        for name, size in (("cx", width), ("cy", height)):
+            value = finite_number(getattr(self, name), f"{where}.{name}")
+            if not 0 < value < size:
+                raise ConfigError(
+                    f"{where}.{name}: expected inside the image, between 0 and "
+                    f"{size} px, got {value}"
+                )
+
+
+CAMERA_MODES = ("geometric", "rendered")
+
+
+RENDERERS = ("auto", "gl", "vtk")
 
 
 @dataclasses.dataclass
@@ -97,29 +139,19 @@ class CameraConfig:
     seed: int = 0
     renderer: str = "auto"
 
-    def validate(self) -> None:
-        if self.mode not in ("geometric", "rendered"):
-            raise ConfigError(
-                f"camera.mode: expected 'geometric' or 'rendered', got {self.mode!r}"
-            )
-        if self.renderer not in ("auto", "gl", "vtk"):
-            raise ConfigError(
-                "camera.renderer: expected 'auto', 'gl' or 'vtk', got "
-                f"{self.renderer!r}"
-            )
-        if not self.period_s > 0:
-            raise ConfigError(f"camera.period_s: must be > 0, got {self.period_s}")
-        if not self.tag_size_m > 0:
-            raise ConfigError(f"camera.tag_size_m: must be > 0, got {self.tag_size_m}")
-        if self.pixel_noise_std_px < 0:
-            raise ConfigError(
-                f"camera.pixel_noise_std_px: must be ≥ 0, got {self.pixel_noise_std_px}"
-            )
-        k = self.intrinsics
-        if not (k.width > 0 and k.height > 0 and k.fx > 0 and k.fy > 0):
-            raise ConfigError("camera.intrinsics: width, height, fx, fy must be > 0")
-        if not (0 < k.cx < k.width and 0 < k.cy < k.height):
-            raise ConfigError("camera.intrinsics: (cx, cy) must lie inside the image")
+    def validate(self, where: str = "camera") -> None:
+        """Refuses a bad camera with one line naming the field. The camera
+        systems call it too, for a camera used without a scenario."""
+        one_of(self.mode, CAMERA_MODES, f"{where}.mode")
+        one_of(self.renderer, RENDERERS, f"{where}.renderer")
+        positive_number(self.period_s, f"{where}.period_s")
+        self.intrinsics.validate(f"{where}.intrinsics")
+        for name in ("X_PC", "X_WT", "X_CdT"):
+            getattr(self, name).validate(f"{where}.{name}")
+        whole_number(self.tag_id, f"{where}.tag_id", minimum=0)
+        positive_number(self.tag_size_m, f"{where}.tag_size_m")
+        non_negative_number(self.pixel_noise_std_px, f"{where}.pixel_noise_std_px")
+        random_seed(self.seed, f"{where}.seed")
 
     def camera_info(self) -> CameraInfo:
         k = self.intrinsics
@@ -168,9 +200,7 @@ def tag_in_view(
     )
 
 
-def pose_config(X: RigidTransform):
-    pass
-    from cdpr_drake.model.kinematics import xyz_rxyz_deg_from_pose
-
+def pose_config(X: RigidTransform) -> PoseConfig:
+    """X as a PoseConfig (xyz in m, Rxyz in degrees)."""
     xyz, rxyz = xyz_rxyz_deg_from_pose(X)
     return PoseConfig(xyz=xyz.tolist(), rxyz_deg=rxyz.tolist())

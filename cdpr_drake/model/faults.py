@@ -3,7 +3,14 @@
 import dataclasses
 import math
 
-from cdpr_drake.common.errors import ConfigError, is_real
+from cdpr_drake.common.errors import (
+    ConfigError,
+    finite_number,
+    is_real,
+    non_negative_number,
+    one_of,
+    whole_number,
+)
 
 SENSOR_KINDS = ("sensor_dropout", "sensor_nan", "sensor_stuck")
 
@@ -28,6 +35,10 @@ _FIELDS = {
     "winch_stall": {"cable", "t_start", "t_end"},
     "winch_saturation": {"cable", "t_start", "t_end", "max_velocity_m_per_s"},
 }
+
+
+# The fields that only some kinds use (None when not given).
+_OPTIONAL = ("cable", "t_end", "value", "rate", "seed", "max_velocity_m_per_s")
 
 
 _REQUIRED = {
@@ -57,61 +68,66 @@ class FaultConfig:
     def active(self, t: float) -> bool:
         return self.t_start <= t < self.end
 
-
-def validate_faults(faults, num_cables: int, where: str = "faults") -> None:
-    """Refuses a bad faults list with one line naming the field."""
-    if not isinstance(faults, list):
-        raise ConfigError(f"{where}: expected a list of faults")
-    for i, f in enumerate(faults):
-        at = f"{where}[{i}]"
-        if not isinstance(f, FaultConfig):
-            raise ConfigError(f"{at}: expected a mapping with a kind")
-        if f.kind not in KINDS:
-            raise ConfigError(
-                f"{at}.kind: expected one of {list(KINDS)}, got {f.kind!r}"
-            )
-        used = _FIELDS[f.kind]
-        for field in ("cable", "t_end", "value", "rate", "seed"):
-            if getattr(f, field) is not None and field not in used:
-                raise ConfigError(f"{at}.{field}: not used by kind {f.kind!r}")
-        if f.max_velocity_m_per_s is not None and "max_velocity_m_per_s" not in used:
-            raise ConfigError(f"{at}.max_velocity_m_per_s: not used by kind {f.kind!r}")
-        for field in sorted(_REQUIRED.get(f.kind, ())):
-            if getattr(f, field) is None:
-                raise ConfigError(f"{at}.{field}: required by kind {f.kind!r}")
+    def validate(self, where: str = "fault", num_cables: int | None = None) -> None:
+        """Refuses a bad fault with one line naming the field: a known kind,
+        only the fields it uses, the ones it needs, and their values. The
+        cable number is checked against num_cables (None: any ≥ 1)."""
+        kind = one_of(self.kind, KINDS, f"{where}.kind")
+        used = _FIELDS[kind]
+        for field in _OPTIONAL:
+            if getattr(self, field) is not None and field not in used:
+                raise ConfigError(f"{where}.{field}: not used by kind {kind!r}")
+        for field in sorted(_REQUIRED.get(kind, ())):
+            if getattr(self, field) is None:
+                raise ConfigError(f"{where}.{field}: required by kind {kind!r}")
         if "cable" in used:
-            if f.cable is None:
-                raise ConfigError(f"{at}.cable: required by kind {f.kind!r}")
+            if self.cable is None:
+                raise ConfigError(f"{where}.cable: required by kind {kind!r}")
+            high = "" if num_cables is None else f" to {num_cables}"
             if (
-                isinstance(f.cable, bool)
-                or not isinstance(f.cable, int)
-                or not 1 <= f.cable <= num_cables
+                isinstance(self.cable, bool)
+                or not isinstance(self.cable, int)
+                or self.cable < 1
+                or (num_cables is not None and self.cable > num_cables)
             ):
                 raise ConfigError(
-                    f"{at}.cable: expected a cable number 1 to {num_cables}, "
-                    f"got {f.cable!r}"
+                    f"{where}.cable: expected a cable number 1{high}, "
+                    f"got {self.cable!r}"
                 )
-        if not is_real(f.t_start) or not math.isfinite(f.t_start) or f.t_start < 0:
-            raise ConfigError(f"{at}.t_start: expected a time ≥ 0 s, got {f.t_start!r}")
-        if f.t_end is not None and (
-            not is_real(f.t_end) or not math.isfinite(f.t_end) or f.t_end <= f.t_start
+        non_negative_number(self.t_start, f"{where}.t_start", "a time", "s")
+        if self.t_end is not None and (
+            not is_real(self.t_end)
+            or not math.isfinite(self.t_end)
+            or self.t_end <= self.t_start
         ):
             raise ConfigError(
-                f"{at}.t_end: expected a time after t_start ({f.t_start}), "
-                f"got {f.t_end!r}"
+                f"{where}.t_end: expected a time after t_start ({self.t_start}), "
+                f"got {self.t_end!r}"
             )
-        if f.value is not None and (not is_real(f.value) or not math.isfinite(f.value)):
-            raise ConfigError(f"{at}.value: expected a finite number, got {f.value!r}")
-        if f.rate is not None and (not is_real(f.rate) or not 0.0 <= f.rate <= 1.0):
-            raise ConfigError(
-                f"{at}.rate: expected a probability 0 to 1, got {f.rate!r}"
-            )
-        if f.seed is not None and (
-            isinstance(f.seed, bool) or not isinstance(f.seed, int) or f.seed < 0
+        if self.value is not None:
+            finite_number(self.value, f"{where}.value")
+        if self.rate is not None and (
+            not is_real(self.rate) or not 0.0 <= self.rate <= 1.0
         ):
-            raise ConfigError(f"{at}.seed: expected an integer ≥ 0, got {f.seed!r}")
-        v = f.max_velocity_m_per_s
-        if v is not None and (not is_real(v) or not math.isfinite(v) or v < 0):
             raise ConfigError(
-                f"{at}.max_velocity_m_per_s: expected a speed ≥ 0 m/s, got {v!r}"
+                f"{where}.rate: expected a probability 0 to 1, got {self.rate!r}"
             )
+        if self.seed is not None:
+            whole_number(self.seed, f"{where}.seed", minimum=0)
+        if self.max_velocity_m_per_s is not None:
+            non_negative_number(
+                self.max_velocity_m_per_s,
+                f"{where}.max_velocity_m_per_s",
+                "a speed",
+                "m/s",
+            )
+
+
+def validate_faults(faults, num_cables: int | None, where: str = "faults") -> None:
+    """Refuses a bad faults list with one line naming the field."""
+    if not isinstance(faults, list | tuple):
+        raise ConfigError(f"{where}: expected a list of faults")
+    for i, f in enumerate(faults):
+        if not isinstance(f, FaultConfig):
+            raise ConfigError(f"{where}[{i}]: expected a mapping with a kind")
+        f.validate(f"{where}[{i}]", num_cables)

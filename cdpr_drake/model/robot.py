@@ -11,14 +11,18 @@ W (`p_WA`), anchor points B_i are fixed in P (`p_PB`).
 """
 
 import dataclasses
-import math
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from cdpr_drake.common.config import load_yaml
-from cdpr_drake.common.errors import ConfigError, non_negative_number, positive_number
+from cdpr_drake.common.errors import (
+    ConfigError,
+    finite_number,
+    non_negative_number,
+    positive_number,
+)
 
 
 @dataclasses.dataclass
@@ -33,6 +37,14 @@ class WinchConfig:
     max_acceleration_m_per_s2: float = 5.0
     time_constant_s: float = 0.1
 
+    def validate(self, where: str = "winch") -> None:
+        """Refuses bad limits with one line naming the field."""
+        positive_number(self.max_velocity_m_per_s, f"{where}.max_velocity_m_per_s")
+        positive_number(
+            self.max_acceleration_m_per_s2, f"{where}.max_acceleration_m_per_s2"
+        )
+        non_negative_number(self.time_constant_s, f"{where}.time_constant_s")
+
 
 @dataclasses.dataclass
 class TensionSensorConfig:
@@ -43,6 +55,15 @@ class TensionSensorConfig:
     max_N: float = 75.0
     accuracy_N: float = 0.24
     repeatability_N: float = 0.01
+
+    def validate(self, where: str = "tension_sensor") -> None:
+        """Refuses a bad range or noise with one line naming the field."""
+        finite_number(self.min_N, f"{where}.min_N")
+        finite_number(self.max_N, f"{where}.max_N")
+        if self.min_N >= self.max_N:
+            raise ConfigError(f"{where}.max_N: expected more than min_N ({self.min_N})")
+        non_negative_number(self.accuracy_N, f"{where}.accuracy_N")
+        non_negative_number(self.repeatability_N, f"{where}.repeatability_N")
 
 
 @dataclasses.dataclass
@@ -70,6 +91,11 @@ class RobotConfig:
     tension_sensor: TensionSensorConfig = dataclasses.field(
         default_factory=TensionSensorConfig
     )
+
+    def validate(self, where: str = "robot") -> None:
+        """Refuses a bad robot with one line naming the field (the checks of
+        Robot.from_config, which also makes the arrays)."""
+        _validate(self, where)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -194,23 +220,8 @@ def _validate(c: RobotConfig, where: str) -> Robot:
     size = _array(c.platform_size_m, (3,), f"{where}.platform_size_m")
     if np.any(size <= 0):
         raise ConfigError(f"{where}.platform_size_m: expected positive sizes")
-    w = c.winch
-    positive_number(w.max_velocity_m_per_s, f"{where}.winch.max_velocity_m_per_s")
-    positive_number(
-        w.max_acceleration_m_per_s2, f"{where}.winch.max_acceleration_m_per_s2"
-    )
-    non_negative_number(w.time_constant_s, f"{where}.winch.time_constant_s")
-    s = c.tension_sensor
-    for name in ("min_N", "max_N"):
-        v = getattr(s, name)
-        if not isinstance(v, int | float) or not math.isfinite(v):
-            raise ConfigError(f"{where}.tension_sensor.{name}: expected a number")
-    if s.min_N >= s.max_N:
-        raise ConfigError(
-            f"{where}.tension_sensor.max_N: expected more than min_N ({s.min_N})"
-        )
-    non_negative_number(s.accuracy_N, f"{where}.tension_sensor.accuracy_N")
-    non_negative_number(s.repeatability_N, f"{where}.tension_sensor.repeatability_N")
+    c.winch.validate(f"{where}.winch")
+    c.tension_sensor.validate(f"{where}.tension_sensor")
     return Robot(
         name=c.name,
         p_WA=p_WA,
@@ -222,8 +233,8 @@ def _validate(c: RobotConfig, where: str) -> Robot:
         damping=damping,
         max_tension=max_tension,
         platform_size=size,
-        winch=w,
-        tension_sensor=s,
+        winch=c.winch,
+        tension_sensor=c.tension_sensor,
         config=c,
     )
 

@@ -4,7 +4,6 @@ ship as `cdpr_drake/scenarios/*.yaml` and differ only in their fields.
 """
 
 import dataclasses
-import math
 from importlib import resources
 from pathlib import Path
 
@@ -26,7 +25,9 @@ from cdpr_drake.common.errors import (
     ConfigError,
     finite_number,
     non_negative_number,
+    one_of,
     positive_number,
+    random_seed,
 )
 from cdpr_drake.model.camera import (
     CameraConfig,
@@ -36,8 +37,9 @@ from cdpr_drake.model.camera import (
 )
 from cdpr_drake.model.control import AdaptiveGain
 from cdpr_drake.model.faults import FaultConfig, validate_faults
-from cdpr_drake.model.kinematics import static_tensions
+from cdpr_drake.model.kinematics import cable_lengths, static_tensions
 from cdpr_drake.model.robot import Robot, load_robot
+from cdpr_drake.model.tda import tension_distribution
 
 # A scalar distribution, as pydrake.common.schema.DistributionVariant in C++.
 Distribution = float | Deterministic | Gaussian | Uniform | UniformDiscrete
@@ -52,8 +54,19 @@ class TcaConfig:
     tau_threshold_N: float = 1.0
     k_c: float = 0.04  # m / (N s)
 
+    def validate(self, where: str = "tca") -> None:
+        """Refuses a bad rate, threshold or gain, naming the field. τ_t
+        against the robot's maximum tension is Scenario's check."""
+        tension_loop_rate(self.rate_hz, f"{where}.rate_hz", "paper Sec. IV-A")
+        finite_number(self.tau_threshold_N, f"{where}.tau_threshold_N")
+        non_negative_number(self.k_c, f"{where}.k_c")
+
 
 TENSION_MANAGEMENT = ("tca", "tda", "none")
+
+
+# How the initial tensions are chosen (Scenario.pretension).
+PRETENSION = ("maxmin", "tda")
 
 
 @dataclasses.dataclass
@@ -72,6 +85,31 @@ class TdaConfig:
     k: float = 1.5e-3  # m / (N s)
     # The sensors' accuracy: errors within it are left alone.
     deadband_N: float = 0.24
+
+    def validate(self, where: str = "tda") -> None:
+        """Refuses a bad rate, bound or gain, naming the field. The bounds
+        against the robot and the gain rule are Scenario's checks."""
+        tension_loop_rate(self.rate_hz, f"{where}.rate_hz", "as the TCA")
+        non_negative_number(self.tau_lb_N, f"{where}.tau_lb_N")
+        if self.tau_ref_N is not None:
+            finite_number(self.tau_ref_N, f"{where}.tau_ref_N")
+        non_negative_number(self.k, f"{where}.k")
+        non_negative_number(self.deadband_N, f"{where}.deadband_N")
+
+
+# The TCA's range of loop rates (paper Sec. IV-A), which the TDA keeps.
+TENSION_LOOP_RATES_HZ = (25.0, 512.0)
+
+
+def tension_loop_rate(value, field: str, why: str) -> float:
+    """A tension loop's rate in Hz: positive, within TENSION_LOOP_RATES_HZ."""
+    rate = positive_number(value, field)
+    low, high = TENSION_LOOP_RATES_HZ
+    if not low <= rate <= high:
+        raise ConfigError(
+            f"{field}: expected {low:g} to {high:g} Hz ({why}), got {value}"
+        )
+    return rate
 
 
 @dataclasses.dataclass
@@ -102,6 +140,11 @@ class ModelErrorConfig:
         default_factory=lambda: Uniform(min=0.9, max=1.1)
     )
 
+    def validate(self, where: str = "model_errors") -> None:
+        """Refuses a distribution that cannot be sampled, naming the field."""
+        for f in dataclasses.fields(self):
+            validate_distribution(getattr(self, f.name), f"{where}.{f.name}")
+
 
 @dataclasses.dataclass
 class EndConfig:
@@ -117,6 +160,15 @@ class EndConfig:
     # Failed: the platform is unstable, moving faster than this (the servo
     # moves it at a few cm/s; a fall or a whipping cable is much faster).
     max_speed_m_per_s: float = 1.0
+
+    def validate(self, where: str = "end") -> None:
+        """Refuses a bad tolerance, time or speed, naming the field."""
+        positive_number(self.converged_tolerance, f"{where}.converged_tolerance")
+        non_negative_number(self.converged_hold_s, f"{where}.converged_hold_s")
+        non_negative_number(
+            self.target_lost_timeout_s, f"{where}.target_lost_timeout_s"
+        )
+        positive_number(self.max_speed_m_per_s, f"{where}.max_speed_m_per_s")
 
 
 @dataclasses.dataclass
@@ -215,27 +267,41 @@ class Scenario:
         return 1.0 / (self.log_rate_hz or self.control_rate_hz)
 
     def validate(self) -> None:
-        """Refuses a bad scenario with one line naming the field."""
+        """Refuses a bad scenario with one line naming the field: each field
+        on its own (its `validate`, or a number check), then the checks that
+        relate fields to each other and to the robot. A new bound goes in the
+        `validate` of the config that holds the field."""
+        self._validate_fields()
+        self._validate_timing()
+        self._validate_against_robot()
+
+    def _validate_fields(self) -> None:
+        """Each field on its own."""
         positive_number(self.duration_s, "duration_s")
         positive_number(self.control_rate_hz, "control_rate_hz")
         positive_number(self.lambda_gain, "lambda_gain")
-        positive_number(self.tca.rate_hz, "tca.rate_hz")
-        if not 25.0 <= self.tca.rate_hz <= 512.0:
-            raise ConfigError(
-                f"tca.rate_hz: expected 25 to 512 Hz (paper Sec. IV-A), got "
-                f"{self.tca.rate_hz}"
-            )
-        if not (isinstance(self.tca.k_c, int | float) and self.tca.k_c >= 0):
-            raise ConfigError(f"tca.k_c: expected a number ≥ 0, got {self.tca.k_c}")
-        if not math.isfinite(self.tca.tau_threshold_N):
-            raise ConfigError("tca.tau_threshold_N: expected a finite number")
-        self._validate_tension_management()
+        non_negative_number(self.latency_s, "latency_s")
+        if self.adaptive is not None:
+            self.adaptive.validate("adaptive")
+        one_of(self.tension_management, TENSION_MANAGEMENT, "tension_management")
+        self.tca.validate("tca")
+        self.tda.validate("tda")
+        self.camera.validate("camera")
+        self.initial_pose.validate("initial_pose")
+        self.desired_pose.validate("desired_pose")
+        non_negative_number(self.slack_m, "slack_m", "a length", "m")
+        non_negative_number(self.pretension_min_N, "pretension_min_N")
+        one_of(self.pretension, PRETENSION, "pretension")
+        non_negative_number(self.settle_s, "settle_s")
+        self.model_errors.validate("model_errors")
+        random_seed(self.seed, "seed")
         if self.log_rate_hz is not None:
             positive_number(self.log_rate_hz, "log_rate_hz")
-        if not (isinstance(self.slack_m, int | float) and self.slack_m >= 0):
-            raise ConfigError(f"slack_m: expected a length ≥ 0 m, got {self.slack_m}")
-        non_negative_number(self.settle_s, "settle_s")
-        non_negative_number(self.latency_s, "latency_s")
+        self.end.validate("end")
+        validate_simulator(self.simulator, "simulator")
+
+    def _validate_timing(self) -> None:
+        """The latency against the loops' periods."""
         # The tension loop updates latency/2 after its sensors (closed_loop.py,
         # "Timing"), so 512 Hz (1.95 ms) works with the default 2 ms latency.
         if self.latency_s >= self.control_period or (
@@ -245,68 +311,10 @@ class Scenario:
                 f"latency_s: expected less than the control period and twice the "
                 f"tension loop's period, got {self.latency_s}"
             )
-        non_negative_number(self.pretension_min_N, "pretension_min_N")
-        self.camera.validate()
-        if self.adaptive is not None:
-            self.adaptive.validate("adaptive")
-        for name in ("initial_pose", "desired_pose"):
-            pose = getattr(self, name)
-            if len(pose.xyz) != 3 or len(pose.rxyz_deg) != 3:
-                raise ConfigError(f"{name}: expected xyz and rxyz_deg of 3 numbers")
-            if not np.all(np.isfinite(pose.xyz + pose.rxyz_deg)):
-                raise ConfigError(f"{name}: expected finite numbers")
-        positive_number(self.end.converged_tolerance, "end.converged_tolerance")
-        non_negative_number(self.end.converged_hold_s, "end.converged_hold_s")
-        non_negative_number(self.end.target_lost_timeout_s, "end.target_lost_timeout_s")
-        positive_number(self.end.max_speed_m_per_s, "end.max_speed_m_per_s")
-        for name, seed in (("seed", self.seed), ("camera.seed", self.camera.seed)):
-            if isinstance(seed, bool) or not isinstance(seed, int):
-                raise ConfigError(f"{name}: expected a whole number, got {seed!r}")
-            if not 0 <= seed < 2**32:
-                raise ConfigError(f"{name}: expected 0 to 2**32 - 1, got {seed}")
-        for f in dataclasses.fields(self.model_errors):
-            _distribution(getattr(self.model_errors, f.name), f"model_errors.{f.name}")
-        scheme = self.simulator.integration_scheme
-        if scheme not in GetIntegrationSchemes():
-            raise ConfigError(
-                f"simulator.integration_scheme: expected one of "
-                f"{GetIntegrationSchemes()}, got {scheme!r}"
-            )
-        positive_number(self.simulator.accuracy, "simulator.accuracy")
-        positive_number(self.simulator.max_step_size, "simulator.max_step_size")
-        non_negative_number(
-            self.simulator.target_realtime_rate, "simulator.target_realtime_rate"
-        )
-        self._validate_against_robot()
-
-    def _validate_tension_management(self) -> None:
-        if self.tension_management not in TENSION_MANAGEMENT:
-            raise ConfigError(
-                f"tension_management: expected one of {list(TENSION_MANAGEMENT)}, "
-                f"got {self.tension_management!r}"
-            )
-        if self.pretension not in ("maxmin", "tda"):
-            raise ConfigError(
-                f"pretension: expected 'maxmin' or 'tda', got {self.pretension!r}"
-            )
-        t = self.tda
-        positive_number(t.rate_hz, "tda.rate_hz")
-        if not 25.0 <= t.rate_hz <= 512.0:
-            raise ConfigError(
-                f"tda.rate_hz: expected 25 to 512 Hz (as the TCA), got {t.rate_hz}"
-            )
-        non_negative_number(t.tau_lb_N, "tda.tau_lb_N")
-        if t.tau_ref_N is not None:
-            finite_number(t.tau_ref_N, "tda.tau_ref_N")
-        non_negative_number(t.k, "tda.k")
-        non_negative_number(t.deadband_N, "tda.deadband_N")
 
     def _validate_tda_against_robot(self, robot: Robot, X_WP0) -> None:
         """The TDA's bounds, its feasibility at the initial pose and the gain
         rule k EA/l T < 1 of tda.TdaLengthCorrection, when they are used."""
-        from cdpr_drake.model.kinematics import cable_lengths
-        from cdpr_drake.model.tda import tension_distribution
-
         t, tau_max = self.tda, robot.max_tension
         uses_tda = self.tension_management == "tda"
         if uses_tda and t.tau_lb_N >= tau_max:
@@ -395,9 +403,10 @@ class Scenario:
         return yaml_load(data=self.to_yaml()) or {}
 
 
-def _distribution(d, field: str) -> None:
-    """A model-error distribution that can be sampled: finite numbers, a
-    non-negative stddev, min ≤ max, at least one value."""
+def validate_distribution(d, field: str) -> None:
+    """Refuses a scalar distribution (a number, !Gaussian, !Uniform, ...)
+    that cannot be sampled: finite numbers, a non-negative stddev, min ≤ max,
+    at least one value."""
     if isinstance(d, Gaussian):
         finite_number(d.mean, f"{field}.mean")
         non_negative_number(d.stddev, f"{field}.stddev")
@@ -415,6 +424,19 @@ def _distribution(d, field: str) -> None:
         finite_number(d.value, f"{field}.value")
     else:
         finite_number(d, field)
+
+
+def validate_simulator(config: SimulatorConfig, where: str = "simulator") -> None:
+    """Refuses a bad Drake SimulatorConfig (Drake's type, so a function here
+    rather than a method), naming the field."""
+    one_of(
+        config.integration_scheme,
+        GetIntegrationSchemes(),
+        f"{where}.integration_scheme",
+    )
+    positive_number(config.accuracy, f"{where}.accuracy")
+    positive_number(config.max_step_size, f"{where}.max_step_size")
+    non_negative_number(config.target_realtime_rate, f"{where}.target_realtime_rate")
 
 
 def load_robot_checked(name_or_path: str) -> Robot:
@@ -455,11 +477,11 @@ def scenario_text(name_or_path: str) -> str:
     return builtin.read_text()
 
 
-def load_scenario(name_or_path: str = "E4", overrides=()) -> Scenario:
-    """A built-in experiment (E1–E6, ...) or a YAML file, then `key=value`
-    overrides in YAML syntax with dotted keys (`tca.k_c=0.02`,
-    `model_errors.cable_EA_scale=!Gaussian {mean: 1, stddev: 0.05}`)."""
-    scenario = load_yaml(Scenario, scenario_text(name_or_path), "scenario")
+def load_with_overrides(schema, name_or_path: str, overrides=()):
+    """A scenario of type `schema` (Scenario or a subclass) from a built-in
+    name or a YAML file, then `key=value` overrides in YAML syntax with
+    dotted keys, each loaded over the result so far; not validated."""
+    scenario = load_yaml(schema, scenario_text(name_or_path), "scenario")
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"--set: expected key=value, got {item!r}")
@@ -470,9 +492,16 @@ def load_scenario(name_or_path: str = "E4", overrides=()) -> Scenario:
         text = ""
         for depth, part in enumerate(key.split(".")):
             text += "  " * depth + f"{part}:" + ("\n" if depth < key.count(".") else "")
-        scenario = load_yaml(
-            Scenario, f"{text} {value}\n", "scenario", defaults=scenario
-        )
+        scenario = load_yaml(schema, f"{text} {value}\n", "scenario", defaults=scenario)
+    return scenario
+
+
+def load_scenario(name_or_path: str = "E4", overrides=()) -> Scenario:
+    """A built-in experiment (E1–E6, ...) or a YAML file, then `key=value`
+    overrides in YAML syntax with dotted keys (`tca.k_c=0.02`,
+    `model_errors.cable_EA_scale=!Gaussian {mean: 1, stddev: 0.05}`),
+    validated."""
+    scenario = load_with_overrides(Scenario, name_or_path, overrides)
     scenario.validate()
     return scenario
 

@@ -6,13 +6,20 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from cdpr_drake.common.errors import ConfigError
-from cdpr_drake.model.camera import (
-    PoseConfig,
-    pose_config,
+from cdpr_drake.common.errors import (
+    ConfigError,
+    finite_number,
+    is_real,
+    non_negative_number,
+    one_of,
+    positive_number,
+    whole_number,
 )
+from cdpr_drake.model.camera import PoseConfig, pose_config
 from cdpr_drake.model.kinematics import static_tensions
-from cdpr_drake.model.scenario import Scenario
+from cdpr_drake.model.scenario import Scenario, load_with_overrides
+
+TRACK_SHAPES = ("ellipse", "rounded_rectangle")
 
 
 @dataclasses.dataclass
@@ -37,6 +44,31 @@ class TrackConfig:
     yaw_deg: float = 0.0
     start_phase: float = 0.0
 
+    def validate(self, where: str = "track") -> None:
+        """Refuses a bad shape or size, naming the field."""
+        one_of(self.shape, TRACK_SHAPES, f"{where}.shape")
+        if len(self.center_xy) != 2 or len(self.semi_axes_m) != 2:
+            raise ConfigError(
+                f"{where}.center_xy, {where}.semi_axes_m: expected 2 numbers"
+            )
+        for i, x in enumerate(self.center_xy):
+            finite_number(x, f"{where}.center_xy[{i}]")
+        if not all(is_real(a) and a > 0 and math.isfinite(a) for a in self.semi_axes_m):
+            raise ConfigError(
+                f"{where}.semi_axes_m: expected positive, got {self.semi_axes_m}"
+            )
+        if self.shape == "rounded_rectangle" and not (
+            0 < self.corner_radius_m <= min(self.semi_axes_m)
+        ):
+            raise ConfigError(
+                f"{where}.corner_radius_m: expected in (0, {min(self.semi_axes_m)}], "
+                f"got {self.corner_radius_m}"
+            )
+        finite_number(self.height_m, f"{where}.height_m")
+        positive_number(self.speed_m_per_s, f"{where}.speed_m_per_s")
+        finite_number(self.yaw_deg, f"{where}.yaw_deg")
+        finite_number(self.start_phase, f"{where}.start_phase")
+
 
 @dataclasses.dataclass
 class FixedTagConfig:
@@ -48,6 +80,13 @@ class FixedTagConfig:
     # Corrections only from detections at least this far inside the image,
     # where the corners are whole (a real detector's margin).
     margin_px: float = 10.0
+
+    def validate(self, where: str = "fixed_tag") -> None:
+        """Refuses a bad id, pose or margin, naming the field. Its id against
+        the robot's tag is TrackingScenario's check."""
+        whole_number(self.tag_id, f"{where}.tag_id", minimum=0)
+        self.X_WT.validate(f"{where}.X_WT")
+        non_negative_number(self.margin_px, f"{where}.margin_px")
 
 
 @dataclasses.dataclass
@@ -80,7 +119,9 @@ class TrackingScenario(Scenario):
         """A copy with the derived fields set: initial_pose (the platform pose
         that sees the robot's tag at X_CdT at the start, nominal mount),
         desired_pose (the same, for reports) and duration_s capped by laps."""
-        self._validate_tracking()
+        # What the derivation reads must be valid before it is used.
+        self._validate_tracking_fields()
+        self.camera.validate("camera")
         track = Track(self.track)
         X_WP0 = follow_pose(
             track.X_WT(0.0), self.camera.X_CdT_transform(), self.camera.X_PC_transform()
@@ -101,36 +142,11 @@ class TrackingScenario(Scenario):
         )
 
     def validate(self) -> None:
-        self._validate_tracking()
+        """Scenario.validate, then the tracking fields on their own and the
+        checks that relate them to the rest."""
         super().validate()
-
-    def _validate_tracking(self) -> None:
-        t = self.track
-        if t.shape not in ("ellipse", "rounded_rectangle"):
-            raise ConfigError(
-                "track.shape: expected 'ellipse' or 'rounded_rectangle', got "
-                f"{t.shape!r}"
-            )
-        if len(t.center_xy) != 2 or len(t.semi_axes_m) != 2:
-            raise ConfigError("track.center_xy, track.semi_axes_m: expected 2 numbers")
-        if not all(a > 0 and math.isfinite(a) for a in t.semi_axes_m):
-            raise ConfigError(
-                f"track.semi_axes_m: expected positive, got {t.semi_axes_m}"
-            )
-        if t.shape == "rounded_rectangle" and not (
-            0 < t.corner_radius_m <= min(t.semi_axes_m)
-        ):
-            raise ConfigError(
-                f"track.corner_radius_m: expected in (0, {min(t.semi_axes_m)}], got "
-                f"{t.corner_radius_m}"
-            )
-        if not (t.speed_m_per_s > 0 and math.isfinite(t.speed_m_per_s)):
-            raise ConfigError(
-                "track.speed_m_per_s: expected a positive number, got "
-                f"{t.speed_m_per_s}"
-            )
-        if self.laps is not None and (isinstance(self.laps, bool) or self.laps < 1):
-            raise ConfigError(f"laps: expected a whole number ≥ 1, got {self.laps}")
+        self._validate_tracking_fields()
+        # What the tracking diagram does not build is refused here.
         if self.camera.mode != "geometric":
             raise ConfigError(
                 "camera.mode: tracking supports 'geometric' only (the rendered "
@@ -141,32 +157,29 @@ class TrackingScenario(Scenario):
                 f"fixed_tag.tag_id: expected an id other than the robot's tag "
                 f"({self.camera.tag_id}), got {self.fixed_tag.tag_id}"
             )
-        for name in ("stability_lost_timeout_s", "stability_check_period_s"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"{name}: expected a positive number")
-        if len(self.initial_estimate_error_m) != 3:
+
+    def _validate_tracking_fields(self) -> None:
+        """The fields tracking adds, each on its own."""
+        if self.laps is not None:
+            whole_number(self.laps, "laps", minimum=1)
+        self.track.validate("track")
+        self.fixed_tag.validate("fixed_tag")
+        positive_number(self.stability_lost_timeout_s, "stability_lost_timeout_s")
+        positive_number(self.stability_check_period_s, "stability_check_period_s")
+        if self.tension_limit_N is not None:
+            positive_number(self.tension_limit_N, "tension_limit_N")
+        whole_number(self.chunk_rows, "chunk_rows", minimum=1)
+        e = self.initial_estimate_error_m
+        if len(e) != 3:
             raise ConfigError("initial_estimate_error_m: expected 3 numbers")
-        if self.tension_limit_N is not None and not self.tension_limit_N > 0:
-            raise ConfigError("tension_limit_N: expected a positive number")
+        for i, x in enumerate(e):
+            finite_number(x, f"initial_estimate_error_m[{i}]")
 
 
 def load_tracking_scenario(name_or_path: str = "tracking", overrides=()):
     """The built-in `tracking` scenario (or a YAML file) with overrides, as
     scenario.load_scenario but typed as TrackingScenario, resolved."""
-    from cdpr_drake.common.config import load_yaml
-    from cdpr_drake.model.scenario import scenario_text
-
-    scenario = load_yaml(TrackingScenario, scenario_text(name_or_path), "scenario")
-    for item in overrides:
-        if "=" not in item:
-            raise ConfigError(f"--set: expected key=value, got {item!r}")
-        key, value = (part.strip() for part in item.split("=", 1))
-        text = ""
-        for depth, part in enumerate(key.split(".")):
-            text += "  " * depth + f"{part}:" + ("\n" if depth < key.count(".") else "")
-        scenario = load_yaml(
-            TrackingScenario, f"{text} {value}\n", "scenario", defaults=scenario
-        )
+    scenario = load_with_overrides(TrackingScenario, name_or_path, overrides)
     scenario = scenario.resolved()
     scenario.validate()
     return scenario

@@ -338,6 +338,7 @@ class RenderedCamera(DiscreteLeafSystem):
 
     def __init__(self, frame_id, X_PC, intrinsics: IntrinsicsConfig, renderer_name):
         super().__init__()
+        intrinsics.validate("intrinsics")
         self._frame_id = frame_id
         self._X_PC = X_PC
         k = intrinsics

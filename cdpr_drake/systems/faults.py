@@ -52,8 +52,13 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.sensors import ImageRgba8U
 
-from cdpr_drake.common.errors import ConfigError
-from cdpr_drake.model.faults import CAMERA_KINDS, SENSOR_KINDS, WINCH_KINDS
+from cdpr_drake.common.errors import ConfigError, positive_number, whole_number
+from cdpr_drake.model.faults import (
+    CAMERA_KINDS,
+    SENSOR_KINDS,
+    WINCH_KINDS,
+    validate_faults,
+)
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
 # A one-shot timed event is a periodic one whose period outlasts any run.
@@ -114,6 +119,8 @@ class CableBreak(_SwitchedFaults):
     """
 
     def __init__(self, num_cables: int, faults):
+        num_cables = whole_number(num_cables, "num_cables", minimum=1)
+        validate_faults(list(faults), num_cables)
         faults = [f for f in faults if f.kind == "cable_break"]
         super().__init__(faults)
         self._m = num_cables
@@ -156,6 +163,8 @@ class SensorFaults(_SwitchedFaults):
     """
 
     def __init__(self, num_cables: int, faults):
+        num_cables = whole_number(num_cables, "num_cables", minimum=1)
+        validate_faults(list(faults), num_cables)
         faults = [f for f in faults if f.kind in SENSOR_KINDS]
         super().__init__(faults)
         self._held_index = self.DeclareDiscreteState(np.zeros(max(len(faults), 1)))
@@ -215,6 +224,8 @@ class WinchFaults(_SwitchedFaults):
     """
 
     def __init__(self, num_cables: int, faults):
+        num_cables = whole_number(num_cables, "num_cables", minimum=1)
+        validate_faults(list(faults), num_cables)
         faults = [f for f in faults if f.kind in WINCH_KINDS]
         super().__init__(faults)
         self.cable_velocity_command_input = self.DeclareVectorInputPort(
@@ -261,9 +272,10 @@ class CameraFaults(DiscreteLeafSystem):
 
     def __init__(self, period: float, faults, seed: int, source="corners", size=None):
         super().__init__()
+        validate_faults(list(faults), None)
         self._faults = [f for f in faults if f.kind in CAMERA_KINDS]
-        self._period = float(period)
-        self._seed = int(seed)
+        self._period = positive_number(period, "period")
+        self._seed = whole_number(seed, "seed", minimum=0)
         self.source = source
         if source == "corners":
             self.corners_input = self.DeclareVectorInputPort("corners_px", 8)

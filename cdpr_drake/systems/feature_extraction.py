@@ -7,7 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import ImageRgba8U
 
-from cdpr_drake.common.errors import ConfigError
+from cdpr_drake.common.errors import ConfigError, non_negative_number
 from cdpr_drake.model.camera import CameraConfig
 from cdpr_drake.model.features import features_with_rotation
 from cdpr_drake.model.tag import tag_corners_T, tag_dictionary
@@ -106,8 +106,7 @@ class FeatureExtraction(DiscreteLeafSystem):
         self, config: CameraConfig, source: str | None = None, offset: float = 0.0
     ):
         super().__init__()
-        if not offset >= 0:
-            raise ConfigError(f"offset: expected a number ≥ 0, got {offset}")
+        offset = non_negative_number(offset, "offset")
         config.validate()
         if source is None:
             source = "image" if config.mode == "rendered" else "corners"

@@ -7,7 +7,13 @@ with the range, accuracy and repeatability of docs/design.md, section 4.
 import numpy as np
 from pydrake.systems.framework import BasicVector
 
-from cdpr_drake.common.errors import ConfigError, finite_number
+from cdpr_drake.common.errors import (
+    ConfigError,
+    finite_number,
+    non_negative_number,
+    positive_number,
+    whole_number,
+)
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
@@ -59,26 +65,17 @@ class TensionSensors(DiscreteLeafSystem):
         ideal: bool = False,
     ):
         super().__init__()
-        if isinstance(num_cables, bool) or not isinstance(num_cables, int | np.integer):
-            raise ConfigError(f"num_cables: expected an integer, got {num_cables!r}")
-        if num_cables < 1:
-            raise ConfigError(f"num_cables: expected at least 1, got {num_cables}")
-        m = int(num_cables)
-        period = finite_number(period, "period")
-        if period <= 0:
-            raise ConfigError(f"period: expected a positive number of s, got {period}")
+        # The checks of sensors made without a robot (robot.tension_sensor
+        # has its own).
+        m = whole_number(num_cables, "num_cables", minimum=1)
+        period = positive_number(period, "period")
         min_N = finite_number(min_N, "min_N")
         max_N = finite_number(max_N, "max_N")
         if min_N >= max_N:
             raise ConfigError(f"max_N: expected more than min_N ({min_N}), got {max_N}")
-        accuracy_N = finite_number(accuracy_N, "accuracy_N")
-        repeatability_N = finite_number(repeatability_N, "repeatability_N")
-        if accuracy_N < 0:
-            raise ConfigError(f"accuracy_N: expected >= 0, got {accuracy_N}")
-        if repeatability_N < 0:
-            raise ConfigError(f"repeatability_N: expected >= 0, got {repeatability_N}")
-        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-            raise ConfigError(f"seed: expected a non-negative integer, got {seed!r}")
+        accuracy_N = non_negative_number(accuracy_N, "accuracy_N")
+        repeatability_N = non_negative_number(repeatability_N, "repeatability_N")
+        seed = whole_number(seed, "seed", minimum=0)
         if not isinstance(ideal, bool | np.bool_):
             raise ConfigError(f"ideal: expected true or false, got {ideal!r}")
 

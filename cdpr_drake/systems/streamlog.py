@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.framework import EventStatus
 
-from cdpr_drake.common.errors import ConfigError
+from cdpr_drake.common.errors import positive_number, whole_number
 from cdpr_drake.common.files import atomic_write
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
@@ -37,12 +37,8 @@ class StreamLogger(DiscreteLeafSystem):
 
     def __init__(self, sizes: dict, period: float, out_dir, chunk_rows: int = 1000):
         super().__init__()
-        if not period > 0:
-            raise ConfigError(f"log period: expected a positive number, got {period}")
-        if isinstance(chunk_rows, bool) or not int(chunk_rows) == chunk_rows >= 1:
-            raise ConfigError(
-                f"chunk_rows: expected a whole number ≥ 1, got {chunk_rows}"
-            )
+        period = positive_number(period, "period")
+        chunk_rows = whole_number(chunk_rows, "chunk_rows", minimum=1)
         self._names = list(sizes)
         self._sizes = [int(sizes[k]) for k in self._names]
         self._offsets = np.cumsum([0, *self._sizes])

@@ -1,8 +1,11 @@
 """The tension correction algorithm (TCA) of paper Sec. III, eq. 11."""
 
-import numpy as np
-
-from cdpr_drake.common.errors import ConfigError, finite_number
+from cdpr_drake.common.errors import (
+    finite_number,
+    non_negative_number,
+    positive_number,
+    whole_number,
+)
 from cdpr_drake.model.tca import tension_correction
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
@@ -37,27 +40,13 @@ class TensionCorrection(DiscreteLeafSystem):
         offset: float = 0.0,
     ):
         super().__init__()
-        period = finite_number(period, "period")
-        if period <= 0:
-            raise ConfigError(f"period: expected a positive number, got {period}")
-        if (
-            isinstance(num_cables, bool)
-            or not isinstance(num_cables, int | np.integer)
-            or num_cables < 1
-        ):
-            raise ConfigError(
-                f"num_cables: expected a positive integer, got {num_cables!r}"
-            )
+        period = positive_number(period, "period")
+        m = whole_number(num_cables, "num_cables", minimum=1)
         self._tau_t = finite_number(tau_threshold, "tau_threshold")
-        self._k_c = finite_number(k_c, "k_c")
-        if self._k_c < 0:
-            raise ConfigError(f"k_c: expected a non-negative number, got {k_c}")
-        offset = finite_number(offset, "offset")
-        if offset < 0:
-            raise ConfigError(f"offset: expected a number ≥ 0, got {offset}")
+        self._k_c = non_negative_number(k_c, "k_c")
+        offset = non_negative_number(offset, "offset")
         self._period = period
         self._enabled = bool(enabled)
-        m = int(num_cables)
 
         self.tension_measured_input = self.DeclareVectorInputPort("tension_measured", m)
         self._correction_index = self.DeclareDiscreteState(m)

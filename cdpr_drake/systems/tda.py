@@ -35,25 +35,15 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 
-from cdpr_drake.common.errors import ConfigError, finite_number
+from cdpr_drake.common.errors import (
+    ConfigError,
+    non_negative_number,
+    positive_number,
+)
 from cdpr_drake.model.kinematics import GRAVITY_W
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.model.tda import length_correction, tension_bounds, tension_distribution
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
-
-
-def _period(period) -> float:
-    period = finite_number(period, "period")
-    if period <= 0:
-        raise ConfigError(f"period: expected a positive number, got {period}")
-    return period
-
-
-def _offset(offset) -> float:
-    offset = finite_number(offset, "offset")
-    if offset < 0:
-        raise ConfigError(f"offset: expected a number ≥ 0, got {offset}")
-    return offset
 
 
 class TensionDistribution(DiscreteLeafSystem):
@@ -85,8 +75,8 @@ class TensionDistribution(DiscreteLeafSystem):
         gravity_W=GRAVITY_W,
     ):
         super().__init__()
-        self._period = _period(period)
-        offset = _offset(offset)
+        self._period = positive_number(period, "period")
+        offset = non_negative_number(offset, "offset")
         m = robot.num_cables
         tau_max = robot.max_tension if tau_max is None else tau_max
         self._lb, self._ub = tension_bounds(tau_lb, tau_max, m)
@@ -167,21 +157,13 @@ class TdaLengthCorrection(DiscreteLeafSystem):
         offset: float = 0.0,
     ):
         super().__init__()
-        self._period = _period(period)
-        offset = _offset(offset)
-        self._k = finite_number(k, "k")
-        if self._k < 0:
-            raise ConfigError(f"k: expected a non-negative number, got {k}")
-        self._deadband = finite_number(deadband, "deadband")
-        if self._deadband < 0:
-            raise ConfigError(f"deadband: expected a number ≥ 0, got {deadband}")
+        self._period = positive_number(period, "period")
+        offset = non_negative_number(offset, "offset")
+        self._k = non_negative_number(k, "k")
+        self._deadband = non_negative_number(deadband, "deadband")
         if max_correction is None:
             max_correction = robot.winch.max_velocity_m_per_s
-        self._max = finite_number(max_correction, "max_correction")
-        if self._max <= 0:
-            raise ConfigError(
-                f"max_correction: expected a positive number, got {max_correction}"
-            )
+        self._max = positive_number(max_correction, "max_correction")
         self._enabled = bool(enabled)
         m = robot.num_cables
 

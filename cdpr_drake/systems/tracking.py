@@ -5,6 +5,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 
+from cdpr_drake.common.errors import non_negative_number
 from cdpr_drake.model.camera import CameraConfig, project_tag_corners, tag_in_view
 from cdpr_drake.model.tracking import Track
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
@@ -68,7 +69,7 @@ class TwoTagCamera(DiscreteLeafSystem):
         config.validate()
         self._X_PC = config.X_PC_transform()
         self._X_WT2 = X_WT2
-        self._margin2 = float(fixed_margin_px)
+        self._margin2 = non_negative_number(fixed_margin_px, "fixed_margin_px")
         self._K = config.K()
         self._size = (config.intrinsics.width, config.intrinsics.height)
         self._tag_size = config.tag_size_m

@@ -5,13 +5,16 @@ commanded rate; the unstretched length l_i is what the cable law (docs/design.md
 section 3) uses. Positive l̇ lengthens a cable (docs/design.md, section 2).
 """
 
-import math
-
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Demultiplexer
 
-from cdpr_drake.common.errors import ConfigError
+from cdpr_drake.common.errors import (
+    ConfigError,
+    non_negative_number,
+    positive_number,
+    whole_number,
+)
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.systems.plant import compiled_core
 
@@ -62,22 +65,13 @@ class Winches(LeafSystem):
         initial_lengths=None,
     ):
         super().__init__()
-        if isinstance(num_cables, bool) or not isinstance(num_cables, int | np.integer):
-            raise ConfigError(f"num_cables: expected an integer, got {num_cables!r}")
-        if num_cables < 1:
-            raise ConfigError(f"num_cables: expected at least 1, got {num_cables}")
-        m = int(num_cables)
-        self._v_max = _positive(max_velocity, "max_velocity")
-        self._a_max = _positive(max_acceleration, "max_acceleration")
-        if not _is_real(time_constant) or not math.isfinite(time_constant):
-            raise ConfigError(
-                f"time_constant: expected a finite number, got {time_constant!r}"
-            )
-        if time_constant < 0:
-            raise ConfigError(
-                f"time_constant: expected a non-negative number, got {time_constant}"
-            )
-        self._T = float(time_constant)
+        # The checks of a winch made without a robot (robot.winch has its own).
+        m = whole_number(num_cables, "num_cables", minimum=1)
+        self._v_max = positive_number(max_velocity, "max_velocity", allow_infinity=True)
+        self._a_max = positive_number(
+            max_acceleration, "max_acceleration", allow_infinity=True
+        )
+        self._T = non_negative_number(time_constant, "time_constant")
         self._m = m
         self._has_velocity_state = self._T > 0
         l0 = (
@@ -216,18 +210,6 @@ def add_cable_length_feed(builder, winches: Winches):
     )
     builder.Connect(winches.state_output, split.get_input_port())
     return split.get_output_port(0)
-
-
-def _is_real(value) -> bool:
-    return isinstance(value, int | float | np.integer | np.floating) and not (
-        isinstance(value, bool)
-    )
-
-
-def _positive(value, field: str) -> float:
-    if not _is_real(value) or math.isnan(value) or value <= 0:
-        raise ConfigError(f"{field}: expected a positive number, got {value!r}")
-    return float(value)
 
 
 def _lengths(value, m: int, field: str) -> np.ndarray:

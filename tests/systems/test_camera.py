@@ -1,4 +1,4 @@
-"""Tests of cdpr_drake.camera: the geometric camera alone, the config, and
+"""Tests of cdpr_drake.systems.camera: the geometric camera alone, the config, and
 the rendered camera with FeatureExtraction on its images."""
 
 import json
@@ -300,7 +300,8 @@ def test_rendered_accuracy_of_the_other_renderer(rendered):
     process renders with one kind only: camera.make_render_engine)."""
     other = "vtk" if rendered.kind == "gl" else "gl"
     code = (
-        "import json; from tests.test_camera import X_WP0, Rendered, _accuracy; "
+        "import json; "
+        "from tests.systems.test_camera import X_WP0, Rendered, _accuracy; "
         f"r = Rendered({other!r}); r.image(X_WP0); r.render_s.clear(); "
         "print(json.dumps(_accuracy(r)))"
     )
@@ -326,8 +327,9 @@ def test_the_private_xvfb_ends_with_its_process(rendered):
     if rendered.kind != "gl" or shutil.which("Xvfb") is None:
         pytest.skip("no private Xvfb here")
     code = (
-        "from tests.test_camera import X_WP0, Rendered; import cdpr_drake.camera "
-        "as c; Rendered().image(X_WP0); print(c._xvfb.pid)"
+        "from tests.systems.test_camera import X_WP0, Rendered; "
+        "import cdpr_drake.systems.camera as c; "
+        "Rendered().image(X_WP0); print(c._xvfb.pid)"
     )
     run = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT

@@ -1,4 +1,4 @@
-"""Tests of cdpr_drake.control: eq. 2 (VisualServoLaw), eq. 3–4 (Adjoint),
+"""Tests of cdpr_drake.systems.control: eq. 2 (VisualServoLaw), eq. 3–4 (Adjoint),
 eq. 5–6 (CableJacobian), the pose estimator of Sec. II, and eq. 8 through a
 small diagram."""
 

@@ -1,7 +1,8 @@
-"""Injected faults (cdpr_drake.faults): each fault alone, then each one in the
-closed loop of E4, checking that the run completes (or fails with the right
-reason), that the logs are finite where they should be, that the controller
-reacts as it should and that nothing logged before the fault is lost."""
+"""Injected faults (cdpr_drake.systems.faults): each fault alone, then each
+one in the closed loop of E4, checking that the run completes (or fails with
+the right reason), that the logs are finite where they should be, that the
+controller reacts as it should and that nothing logged before the fault is
+lost."""
 
 import math
 

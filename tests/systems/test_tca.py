@@ -1,4 +1,4 @@
-"""Tests of cdpr_drake.tca: the tension correction of eq. 11."""
+"""Tests of cdpr_drake.systems.tca: the tension correction of eq. 11."""
 
 import numpy as np
 import pytest

@@ -1,5 +1,6 @@
-"""Tests of cdpr_drake.tda: the tension distribution QP, its LeafSystem, and
-the Kraus-style length correction."""
+"""Tests of the TDA (cdpr_drake.model.tda, cdpr_drake.systems.tda): the
+tension distribution QP, its LeafSystem, and the Kraus-style length
+correction."""
 
 import numpy as np
 import pytest
