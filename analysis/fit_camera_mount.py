@@ -45,10 +45,10 @@ from pydrake.math import RigidTransform, RotationMatrix
 from scipy.optimize import least_squares
 
 from cdpr_drake.model.camera import CameraConfig, project_tag_corners, tag_in_view
+from cdpr_drake.model.control import rotation_from_theta_u
 from cdpr_drake.model.features import (
     features_from_pose,
     interaction_matrix_inverse,
-    skew,
     theta_u,
 )
 from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg, xyz_rxyz_deg_from_pose
@@ -69,21 +69,11 @@ O_SCALE = 0.005  # the rounding of the paper's o
 REGULARISATION = 0.1
 
 
-def _rotation_from_vector(w) -> RotationMatrix:
-    th = np.linalg.norm(w)
-    if th < 1e-12:
-        return RotationMatrix()
-    return RotationMatrix(
-        np.eye(3)
-        + np.sin(th) / th * skew(w)
-        + (1 - np.cos(th)) / th**2 * skew(w) @ skew(w)
-    )
-
-
 def unpack(q) -> tuple[RigidTransform, RigidTransform]:
     """q = [p_PC (3), rotation vector of R_PC relative to nominal (3),
     x_WT, y_WT, yaw_WT] → (X_PC, X_WT)."""
-    X_PC = RigidTransform(R_PC_NOMINAL @ _rotation_from_vector(q[3:6]), q[0:3])
+    R_PC = R_PC_NOMINAL @ RotationMatrix(rotation_from_theta_u(q[3:6]))
+    X_PC = RigidTransform(R_PC, q[0:3])
     X_WT = RigidTransform(RotationMatrix.MakeZRotation(q[8]), [q[6], q[7], 0.0])
     return X_PC, X_WT
 
@@ -150,7 +140,9 @@ def ideal_servo_path(X_WC0: RigidTransform, X_WT: RigidTransform, X_CdT, steps=4
         s, Z, _ = features_from_pose(X_CT, X_CdT)
         R_CdC = (X_CdT @ X_CT.inverse()).rotation()
         V = -interaction_matrix_inverse(R_CdC, s[3], s[4], Z) @ (s - s_star)
-        X_WC = X_WC @ RigidTransform(_rotation_from_vector(V[3:] * dtau), V[:3] * dtau)
+        X_WC = X_WC @ RigidTransform(
+            RotationMatrix(rotation_from_theta_u(V[3:] * dtau)), V[:3] * dtau
+        )
         path.append(X_WC)
     return path
 

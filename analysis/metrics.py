@@ -78,14 +78,6 @@ def poses(p, quat_wxyz) -> list[RigidTransform]:
     return out
 
 
-def _rotation_about(axis, angle) -> np.ndarray:
-    """Rodrigues: the rotation by `angle` about the unit vector `axis`."""
-    K = np.array(
-        [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
-    )
-    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
-
-
 def measured_depth_theta_u(s, X_CdT: RigidTransform, R_CdC_near) -> tuple:
     """(Z, θu(R_CdC)) of a measured feature vector s = [p_CdC, x, y, θu_z].
 
@@ -105,14 +97,18 @@ def measured_depth_theta_u(s, X_CdT: RigidTransform, R_CdC_near) -> tuple:
     a, b = p_CT / np.linalg.norm(p_CT), d / np.linalg.norm(d)
     axis = np.cross(a, b)
     n = np.linalg.norm(axis)
-    R0 = _rotation_about(axis / n, np.arctan2(n, a @ b)) if n > 1e-12 else np.eye(3)
+    R0 = (
+        rotation_from_theta_u(np.arctan2(n, a @ b) * axis / n)
+        if n > 1e-12
+        else np.eye(3)
+    )
     # φ0 maximises tr(Rot(b, φ)ᵀ M), M = R_near R0ᵀ: the nearest start.
     M = np.asarray(R_CdC_near) @ R0.T
     w = np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
     phi = np.arctan2(b @ w, np.trace(M) - b @ M @ b)
 
     def residual(angle):
-        return theta_u(_rotation_about(b, angle) @ R0)[2] - s[5]
+        return theta_u(rotation_from_theta_u(angle * b) @ R0)[2] - s[5]
 
     # Secant iterations from φ0: the measured frame is one period away from
     # the true one, so the root is close and θu_z is monotonic near it.
@@ -126,7 +122,7 @@ def measured_depth_theta_u(s, X_CdT: RigidTransform, R_CdC_near) -> tuple:
         phi += np.clip(step, -0.2, 0.2)
         if abs(step) < 1e-13:
             break
-    return Z, theta_u(_rotation_about(b, phi) @ R0)
+    return Z, theta_u(rotation_from_theta_u(phi * b) @ R0)
 
 
 def stability_offline(meta: dict, signals: dict, variant: str = "monitor"):

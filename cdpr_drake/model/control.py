@@ -1,6 +1,12 @@
 """The controller's math: the two twist orders, the adjoint of eq. 4, the SE(3)
-exponential the pose estimator integrates, rotations from θu, and the
-adaptive gain of the VS law."""
+exponential the pose estimator integrates, rotations from θu and from unit
+quaternions, and the adaptive gain of the VS law.
+
+The rotations come in up to three forms side by side: numpy
+(rotation_from_theta_u, the servo law), scalar on Python floats
+(rotation_rows_from_theta_u, rotation_rows_from_quaternion) and batch on
+stacks of N samples (rotation_from_theta_u_batch,
+rotation_from_quaternion_batch)."""
 
 import dataclasses
 import math
@@ -16,6 +22,9 @@ from cdpr_drake.model.features import I3, skew
 # M_drake @ TWIST_SWAP, where M_drake acts on [ω; v]; a map between twists
 # converts as M_drake = TWIST_SWAP @ M_paper @ TWIST_SWAP.
 TWIST_SWAP = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])
+# The same permutation as an index, M[..., TWIST_SWAP_INDEX] = M @ TWIST_SWAP:
+# the entries moved, not multiplied (so NaN stays in its column).
+TWIST_SWAP_INDEX = (3, 4, 5, 0, 1, 2)
 
 
 def rigid_transform(value, field: str) -> RigidTransform:
@@ -54,6 +63,23 @@ def rotation_rows_from_theta_u(x: float, y: float, z: float) -> list:
         [a * z + b * (x * y), 1.0 + b * (-z * z - x * x), -a * x + b * (z * y)],
         [-a * y + b * (x * z), a * x + b * (y * z), 1.0 + b * (-y * y - x * x)],
     ]
+
+
+def rotation_from_theta_u_batch(tu) -> np.ndarray:
+    """(N, 3, 3) exp([θu]×) of a stack of vectors (N, 3), with
+    rotation_rows_from_theta_u's arithmetic on arrays."""
+    x, y, z = np.asarray(tu, dtype=float).reshape(-1, 3).T
+    th = np.sqrt(x * x + y * y + z * z)
+    small = th < 1e-6
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(small, 1.0 - th * th / 6.0, np.sin(th) / th)
+        b = np.where(small, 0.5 - th * th / 24.0, (1.0 - np.cos(th)) / (th * th))
+    rows = [
+        [1.0 + b * (-z * z - y * y), -a * z + b * (y * x), a * y + b * (z * x)],
+        [a * z + b * (x * y), 1.0 + b * (-z * z - x * x), -a * x + b * (z * y)],
+        [-a * y + b * (x * z), a * x + b * (y * z), 1.0 + b * (-y * y - x * x)],
+    ]
+    return np.array(rows).transpose(2, 0, 1)
 
 
 def adjoint_matrix(X_PC: RigidTransform) -> np.ndarray:
@@ -113,9 +139,9 @@ def se3_exp(V, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def se3_exp_scalar(V, dt: float):
-    """se3_exp as two tuples of floats. Scalar arithmetic throughout: np.cross
-    on 3-vectors costs ~25 µs a call; the cross products below are
-    np.cross's own formula."""
+    """se3_exp as two tuples of floats. Scalar arithmetic throughout, since
+    np.cross's per-call overhead on 3-vectors outweighs the products; the
+    cross products below are np.cross's own formula, so the same bits."""
     wx, wy, wz, rx, ry, rz = (float(c) * dt for c in V[0:6])
     th2 = wx * wx + wy * wy + wz * wz
     th = math.sqrt(th2)
@@ -153,4 +179,15 @@ def rotation_rows_from_quaternion(q) -> tuple:
         (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
         (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
         (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def rotation_from_quaternion_batch(q) -> np.ndarray:
+    """(N, 3, 3) rotations of a stack of unit quaternions (N, 4) in (w, x, y, z)
+    order: rotation_rows_from_quaternion on arrays."""
+    q = np.asarray(q, dtype=float).reshape(-1, 4)
+    return (
+        np.array(rotation_rows_from_quaternion(q.T))
+        .reshape(3, 3, -1)
+        .transpose(2, 0, 1)
     )

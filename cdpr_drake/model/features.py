@@ -13,6 +13,12 @@ Twist order: this module is the one place in the library that uses the
 paper's (and ViSP's) twist order [v; ω]. The camera twist that L_s multiplies
 is V_C = [v; ω], the camera's velocity relative to W, expressed in C. Every
 other module uses Drake's [ω; v]; convert at the boundary with `paper_twist`.
+
+θu and L_s come in three forms side by side: the numpy one that the servo
+loop uses (theta_u, interaction_matrix), a scalar one on Python floats for the
+StabilityMonitor (theta_u_from_rows, interaction_matrix_scalar) and a batch
+one on stacks of N samples for Π after a run (theta_u_batch,
+interaction_matrix_batch). The tests hold each to the numpy form.
 """
 
 import math
@@ -121,10 +127,55 @@ def theta_u(R) -> np.ndarray:
     return np.array(theta_u_from_rows(_rows(R)))
 
 
+def theta_u_batch(R) -> np.ndarray:
+    """(N, 3) θu of a stack of rotations (N, 3, 3): theta_u_from_rows's
+    Shepperd method, θ ∈ [0, π], on arrays. Where a matrix is not a rotation
+    the division gives NaN or inf (no error)."""
+    m = np.asarray(R, dtype=float)
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    # np.argmax's first of the largest, as theta_u_from_rows.
+    k = np.argmax(np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]]), axis=0)
+    w = np.empty(len(m))
+    v = np.empty((len(m), 3))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w0 = 0.5 * np.sqrt(np.maximum(1.0 + tr, 0.0))
+        f = 4.0 * w0
+        v0 = (
+            np.stack(
+                [
+                    m[:, 2, 1] - m[:, 1, 2],
+                    m[:, 0, 2] - m[:, 2, 0],
+                    m[:, 1, 0] - m[:, 0, 1],
+                ],
+                axis=1,
+            )
+            / f[:, None]
+        )
+        sel = k == 0
+        w[sel], v[sel] = w0[sel], v0[sel]
+        for i in range(3):
+            j, l = (i + 1) % 3, (i + 2) % 3
+            sel = k == i + 1
+            mi = m[sel]
+            vi = 0.5 * np.sqrt(
+                np.maximum(1.0 + mi[:, i, i] - mi[:, j, j] - mi[:, l, l], 0.0)
+            )
+            f = 4.0 * vi
+            w[sel] = (mi[:, l, j] - mi[:, j, l]) / f
+            v[sel, i] = vi
+            v[sel, j] = (mi[:, j, i] + mi[:, i, j]) / f
+            v[sel, l] = (mi[:, l, i] + mi[:, i, l]) / f
+        flip = w < 0.0
+        w[flip], v[flip] = -w[flip], -v[flip]
+        n = np.sqrt((v * v).sum(axis=1))
+        g = np.where(n < 1e-12, 2.0 / np.maximum(w, 1e-300), 2.0 * np.arctan2(n, w) / n)
+    return g[:, None] * v
+
+
 def _L_omega_coefficient(x: float, y: float, z: float) -> float:
     """c = (1 − (θ/2) cot(θ/2)) / θ² of L_ω = I + ½[θu]× + c [θu]×² for
     θu = (x, y, z) (see L_omega); 1/12 + θ²/720 below θ = 1e-4."""
-    th = math.sqrt(x * x + y * y + z * z)  # np.linalg.norm's bits
+    th = math.sqrt(x * x + y * y + z * z)
     if th < 1e-4:
         return 1.0 / 12.0 + th**2 / 720.0
     return (1.0 - 0.5 * th / math.tan(0.5 * th)) / th**2
@@ -201,7 +252,8 @@ def _interaction_matrix(R_CdC, tu, x: float, y: float, Z: float) -> np.ndarray:
 
 
 def interaction_matrix(R_CdC, x: float, y: float, Z: float) -> np.ndarray:
-    """L_s (6×6) with ṡ = L_s [v; ω] (paper order, twist in C):
+    """L_s (6×6) with ṡ = L_s [v; ω] (paper order, twist in C; the L_s of
+    eq. 2, 7 and 10):
 
     rows 1-3: [ R_CdC , 0 ]
     row 4:    [ -1/Z, 0, x/Z,  x*y, -(1+x²),  y ]
@@ -327,6 +379,34 @@ def interaction_matrix_inverse_scalar(rows, tu, x: float, y: float, Z: float):
             ],
         ]
     )
+
+
+def interaction_matrix_batch(R_CdC, tu, x, y, Z) -> np.ndarray:
+    """(N, 6, 6) L_s (interaction_matrix) from a stack of R_CdC (N, 3, 3),
+    their θu (N, 3) and x, y, Z (N,), with interaction_matrix_scalar's
+    arithmetic for L_ω's third row. Z = 0 gives inf or NaN (no error)."""
+    tx, ty, tz = np.asarray(tu, dtype=float).T
+    th = np.sqrt(tx * tx + ty * ty + tz * tz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # _L_omega_coefficient: a series below θ = 1e-4.
+        c = np.where(
+            th < 1e-4,
+            1.0 / 12.0 + th**2 / 720.0,
+            (1.0 - 0.5 * th / np.tan(0.5 * th)) / th**2,
+        )
+        L = np.zeros((len(x), 6, 6))
+        L[:, 0:3, 0:3] = R_CdC
+        L[:, 3, 0] = -1.0 / Z
+        L[:, 3, 2] = x / Z
+        L[:, 4, 1] = -1.0 / Z
+        L[:, 4, 2] = y / Z
+    L[:, 3, 3], L[:, 3, 4], L[:, 3, 5] = x * y, -(1.0 + x * x), y
+    L[:, 4, 3], L[:, 4, 4], L[:, 4, 5] = 1.0 + y * y, -x * y, -x
+    # The third row of L_ω, as _L_omega_row3_scalar.
+    L[:, 5, 3] = -0.5 * ty + c * (tx * tz)
+    L[:, 5, 4] = 0.5 * tx + c * (ty * tz)
+    L[:, 5, 5] = 1.0 + c * (-ty * ty - tx * tx)
+    return L
 
 
 def paper_twist(V_drake) -> np.ndarray:

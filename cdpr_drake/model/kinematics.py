@@ -5,6 +5,10 @@ Conventions (docs/design.md, section 2):
   P). u_i is the unit vector from A_i to B_i; positive l̇ lengthens a cable.
 - Twists are Drake spatial velocities [ω; v]. The paper's eq. 6 writes the
   Jacobian for [v; ω]; here its two column blocks are swapped to match.
+
+The Jacobian comes in three forms side by side: jacobian (numpy, the control
+path), jacobian_scalar (Python floats, the StabilityMonitor) and
+jacobian_batch (N poses at once, Π after a run).
 """
 
 from __future__ import annotations
@@ -48,8 +52,8 @@ def cross_rows(a, b, out=None) -> np.ndarray:
     `out` if given).
 
     np.cross's own products and differences, so the same bits, as nine
-    ufunc calls on column views: np.cross's generic axis handling cost
-    ~25-50 µs a call for m = 8, nearly all overhead."""
+    ufunc calls on column views: for m ≈ 8 np.cross's generic axis handling
+    costs more than the products themselves."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     if out is None:
@@ -64,7 +68,7 @@ def cross_rows(a, b, out=None) -> np.ndarray:
 
 def cross3(a, b) -> np.ndarray:
     """a × b for two 3-vectors by scalar arithmetic: np.cross's formula, so
-    the same bits, without its ~25 µs of overhead a call."""
+    the same bits, without its per-call overhead."""
     ax, ay, az = (float(c) for c in a)
     bx, by, bz = (float(c) for c in b)
     return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
@@ -105,11 +109,12 @@ def jacobian(robot: Robot, X_WP: RigidTransform) -> np.ndarray:
 
 
 def jacobian_scalar(robot: Robot, X_WP: RigidTransform) -> np.ndarray:
-    """jacobian by scalar arithmetic on Python floats, for the
-    StabilityMonitor: ~2x faster for m ≈ 8, equal to jacobian to
-    ~1e-16 but not bit for bit (BLAS rounds jacobian's 3×3 products its own
-    way), so the control path keeps jacobian. The cable vectors are taken
-    straight in P: p_AB_P = R_WPᵀ (p_WP − p_WA) + p_PB, u = p_AB_P / d."""
+    """jacobian (eq. 6) by scalar arithmetic on Python floats, for the
+    StabilityMonitor: faster than numpy's small-array calls for m ≈ 8,
+    equal to jacobian to a few ulps but not bit for bit (BLAS rounds
+    jacobian's 3×3 products its own way), so the control path keeps
+    jacobian. The cable vectors are taken straight in P:
+    p_AB_P = R_WPᵀ (p_WP − p_WA) + p_PB, u = p_AB_P / d."""
     (r00, r01, r02, tx), (r10, r11, r12, ty), (r20, r21, r22, tz) = (
         X_WP.GetAsMatrix34().tolist()
     )
@@ -127,6 +132,22 @@ def jacobian_scalar(robot: Robot, X_WP: RigidTransform) -> np.ndarray:
             (by * uz - bz * uy, bz * ux - bx * uz, bx * uy - by * ux, ux, uy, uz)
         )
     return np.array(rows).reshape(-1, 6)
+
+
+def jacobian_batch(robot: Robot, R_WP, p_WP) -> np.ndarray:
+    """(N, m, 6) A of eq. 6 at N poses (R_WP (N, 3, 3), p_WP (N, 3)), in
+    jacobian's [ω; v] column order, with the cable vectors straight in P as
+    jacobian_scalar. A cable whose exit and anchor points coincide gives a
+    row of NaN (0/0, as jacobian_scalar)."""
+    q = p_WP[:, None, :] - robot.p_WA[None, :, :]  # (N, m, 3)
+    p = q @ R_WP + robot.p_PB  # rows: R_WPᵀ q_i + p_PB_i
+    d = np.sqrt((p * p).sum(axis=2, keepdims=True))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = p / np.where(d == 0.0, np.nan, d)
+    A = np.empty(p.shape[:2] + (6,))
+    A[..., 0:3] = np.cross(robot.p_PB, u)  # eq. 6, [ω; v] order
+    A[..., 3:6] = u
+    return A
 
 
 def wrench_matrix(robot: Robot, X_WP: RigidTransform) -> np.ndarray:

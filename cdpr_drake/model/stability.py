@@ -11,7 +11,8 @@ Twist orders. The matrices come from three modules, each in its own order:
 
 `stability_matrix` converts A and Â to the paper's order once, with
 control.TWIST_SWAP: A_paper = A @ TWIST_SWAP, and then writes eq. 10 as
-printed.
+printed. `stability_batch` does the same for all the samples of a run at
+once, from the batch forms of features, control and kinematics.
 """
 
 import math
@@ -22,9 +23,13 @@ from scipy.linalg.lapack import dsyevd as _dsyevd
 
 from cdpr_drake.model.control import (
     TWIST_SWAP,
+    TWIST_SWAP_INDEX,
     adjoint_matrix,
-    rotation_rows_from_quaternion,
+    rotation_from_quaternion_batch,
+    rotation_from_theta_u_batch,
 )
+from cdpr_drake.model.features import interaction_matrix_batch, theta_u_batch
+from cdpr_drake.model.kinematics import jacobian_batch
 
 
 def taut_cables(tension_measured, tau_threshold: float) -> np.ndarray:
@@ -86,7 +91,7 @@ def pinv(a: np.ndarray) -> np.ndarray:
     """np.linalg.pinv(a) of a real 2-D array, with its default cut-off: the
     thin SVD (LAPACK's dgesdd, as numpy's), the singular values ≤ 1e-15 σ_max
     dropped. Speed: LAPACK is called directly, since numpy's
-    wrappers cost more than the 8×6 SVD itself (~100 µs against ~20 µs).
+    wrappers cost more than the 8×6 SVD itself.
     Whatever LAPACK cannot do (no convergence, values that are not finite)
     goes to numpy, for numpy's behaviour and errors."""
     if a.size == 0:
@@ -104,126 +109,12 @@ def stability_min_eig(Pi) -> float:
     (the sufficient condition of Sec. II) holds iff it is positive."""
     Pi = np.asarray(Pi, dtype=float)
     sym = 0.5 * (Pi + Pi.T)
-    # LAPACK's dsyevd directly (numpy's eigvalsh, without its ~10 µs of
-    # wrapper); numpy for whatever LAPACK cannot do.
+    # LAPACK's dsyevd directly (numpy's eigvalsh without its wrapper's
+    # overhead); numpy for whatever LAPACK cannot do.
     w, _, info = _dsyevd(sym, compute_v=0, lower=1)
     if info != 0 or not np.isfinite(w).all():
         return float(np.linalg.eigvalsh(sym)[0])
     return float(w[0])
-
-
-def _rotations_from_quaternions(q) -> np.ndarray:
-    """(N, 3, 3) rotations of unit quaternions (N, 4) in (w, x, y, z) order,
-    by the formula of control._rotation_rows_from_quaternion."""
-    q = np.asarray(q, dtype=float).reshape(-1, 4)
-    return (
-        np.array(rotation_rows_from_quaternion(q.T))
-        .reshape(3, 3, -1)
-        .transpose(2, 0, 1)
-    )
-
-
-def _rotations_from_theta_u(tu) -> np.ndarray:
-    """(N, 3, 3) exp([θu]×) of (N, 3) vectors, control._rotation_rows_from_
-    theta_u's formula ([θu]×² = θu θuᵀ − θ² I, a series below θ = 1e-6)."""
-    x, y, z = np.asarray(tu, dtype=float).reshape(-1, 3).T
-    th = np.sqrt(x * x + y * y + z * z)
-    small = th < 1e-6
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a = np.where(small, 1.0 - th * th / 6.0, np.sin(th) / th)
-        b = np.where(small, 0.5 - th * th / 24.0, (1.0 - np.cos(th)) / (th * th))
-    rows = [
-        [1.0 + b * (-z * z - y * y), -a * z + b * (y * x), a * y + b * (z * x)],
-        [a * z + b * (x * y), 1.0 + b * (-z * z - x * x), -a * x + b * (z * y)],
-        [-a * y + b * (x * z), a * x + b * (y * z), 1.0 + b * (-y * y - x * x)],
-    ]
-    return np.array(rows).transpose(2, 0, 1)
-
-
-def _theta_u_batch(R) -> np.ndarray:
-    """(N, 3) θu of (N, 3, 3) rotations: features._theta_u_rows (Shepperd's
-    method, θ ∈ [0, π]) on stacks."""
-    m = np.asarray(R, dtype=float)
-    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
-    # np.argmax's first of the largest, as theta_u_from_rows.
-    k = np.argmax(np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]]), axis=0)
-    w = np.empty(len(m))
-    v = np.empty((len(m), 3))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w0 = 0.5 * np.sqrt(np.maximum(1.0 + tr, 0.0))
-        f = 4.0 * w0
-        v0 = (
-            np.stack(
-                [
-                    m[:, 2, 1] - m[:, 1, 2],
-                    m[:, 0, 2] - m[:, 2, 0],
-                    m[:, 1, 0] - m[:, 0, 1],
-                ],
-                axis=1,
-            )
-            / f[:, None]
-        )
-        sel = k == 0
-        w[sel], v[sel] = w0[sel], v0[sel]
-        for i in range(3):
-            j, l = (i + 1) % 3, (i + 2) % 3
-            sel = k == i + 1
-            mi = m[sel]
-            vi = 0.5 * np.sqrt(
-                np.maximum(1.0 + mi[:, i, i] - mi[:, j, j] - mi[:, l, l], 0.0)
-            )
-            f = 4.0 * vi
-            w[sel] = (mi[:, l, j] - mi[:, j, l]) / f
-            v[sel, i] = vi
-            v[sel, j] = (mi[:, j, i] + mi[:, i, j]) / f
-            v[sel, l] = (mi[:, l, i] + mi[:, i, l]) / f
-        flip = w < 0.0
-        w[flip], v[flip] = -w[flip], -v[flip]
-        n = np.sqrt((v * v).sum(axis=1))
-        g = np.where(n < 1e-12, 2.0 / np.maximum(w, 1e-300), 2.0 * np.arctan2(n, w) / n)
-    return g[:, None] * v
-
-
-def _interaction_matrices(R_CdC, tu, x, y, Z) -> np.ndarray:
-    """(N, 6, 6) L_s (features.interaction_matrix) from stacked R_CdC, their
-    θu (N, 3) and x, y, Z (N,)."""
-    tx, ty, tz = np.asarray(tu, dtype=float).T
-    th = np.sqrt(tx * tx + ty * ty + tz * tz)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # features._L_omega_coefficient: a series below θ = 1e-4.
-        c = np.where(
-            th < 1e-4,
-            1.0 / 12.0 + th**2 / 720.0,
-            (1.0 - 0.5 * th / np.tan(0.5 * th)) / th**2,
-        )
-        L = np.zeros((len(x), 6, 6))
-        L[:, 0:3, 0:3] = R_CdC
-        L[:, 3, 0] = -1.0 / Z
-        L[:, 3, 2] = x / Z
-        L[:, 4, 1] = -1.0 / Z
-        L[:, 4, 2] = y / Z
-    L[:, 3, 3], L[:, 3, 4], L[:, 3, 5] = x * y, -(1.0 + x * x), y
-    L[:, 4, 3], L[:, 4, 4], L[:, 4, 5] = 1.0 + y * y, -x * y, -x
-    # The third row of L_ω, as features._L_omega_row3_scalar.
-    L[:, 5, 3] = -0.5 * ty + c * (tx * tz)
-    L[:, 5, 4] = 0.5 * tx + c * (ty * tz)
-    L[:, 5, 5] = 1.0 + c * (-ty * ty - tx * tx)
-    return L
-
-
-def _jacobians_paper(robot, R_WP, p_WP) -> np.ndarray:
-    """(N, m, 6) A (kinematics.jacobian) at N poses, in the paper's [v; ω]
-    column order (A @ TWIST_SWAP): row i is [u_iᵀ, (b_i × u_i)ᵀ], with the
-    cable vectors straight in P as kinematics._jacobian_scalar."""
-    q = p_WP[:, None, :] - robot.p_WA[None, :, :]  # (N, m, 3)
-    p = q @ R_WP + robot.p_PB  # rows: R_WPᵀ q_i + p_PB_i
-    d = np.sqrt((p * p).sum(axis=2, keepdims=True))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = p / np.where(d == 0.0, np.nan, d)  # 0/0 as the monitor: NaN
-    A = np.empty(p.shape[:2] + (6,))
-    A[..., 0:3] = u
-    A[..., 3:6] = np.cross(robot.p_PB, u)
-    return A
 
 
 def pinv_masked(A, rank_cap) -> np.ndarray:
@@ -270,8 +161,8 @@ def stability_batch(
     """
     p_WP = np.asarray(signals["p_WP"], dtype=float).reshape(-1, 3)
     n = len(p_WP)
-    R_WP = _rotations_from_quaternions(signals["quat_WP"])
-    R_WP_hat = _rotations_from_quaternions(signals["quat_WP_hat"])
+    R_WP = rotation_from_quaternion_batch(signals["quat_WP"])
+    R_WP_hat = rotation_from_quaternion_batch(signals["quat_WP_hat"])
     p_WP_hat = np.asarray(signals["p_WP_hat"], dtype=float).reshape(n, 3)
     s = np.asarray(signals["features"], dtype=float).reshape(n, 6)
     Z = np.asarray(signals["depth"], dtype=float).reshape(n)
@@ -296,12 +187,15 @@ def stability_batch(
     R_CdC = R_CdT @ R_CT.transpose(0, 2, 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         x_t, y_t = p_CT[:, 0] / p_CT[:, 2], p_CT[:, 1] / p_CT[:, 2]
-    L_s = _interaction_matrices(R_CdC, _theta_u_batch(R_CdC), x_t, y_t, p_CT[:, 2])
+    L_s = interaction_matrix_batch(R_CdC, theta_u_batch(R_CdC), x_t, y_t, p_CT[:, 2])
     # L̂_s⁻¹ from the measured features: R̂_CdC = exp([θu]×), its θu again.
-    R_hat = _rotations_from_theta_u(tu)
-    L_hat = _interaction_matrices(R_hat, _theta_u_batch(R_hat), s[:, 3], s[:, 4], Z)
-    A = _jacobians_paper(true_robot, R_WP, p_WP) * taut[:, :, None]
-    A_hat = _jacobians_paper(nominal_robot, R_WP_hat, p_WP_hat) * taut[:, :, None]
+    R_hat = rotation_from_theta_u_batch(tu)
+    L_hat = interaction_matrix_batch(R_hat, theta_u_batch(R_hat), s[:, 3], s[:, 4], Z)
+    # A and Â in the paper's [v; ω] columns, slack rows zeroed.
+    A = jacobian_batch(true_robot, R_WP, p_WP)[..., TWIST_SWAP_INDEX]
+    A = A * taut[:, :, None]
+    A_hat = jacobian_batch(nominal_robot, R_WP_hat, p_WP_hat)[..., TWIST_SWAP_INDEX]
+    A_hat = A_hat * taut[:, :, None]
 
     ok = (
         np.isfinite(L_s).all(axis=(1, 2))

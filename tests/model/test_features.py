@@ -1,4 +1,5 @@
-"""Tests of cdpr_drake.features: θu, the features, L_s and its inverse."""
+"""Tests of cdpr_drake.model.features: θu, the features, L_s and its
+inverse, and their batch forms against the one-sample forms."""
 
 import numpy as np
 import pytest
@@ -11,16 +12,30 @@ from cdpr_drake.model.features import (
     drake_twist,
     features_from_pose,
     interaction_matrix,
+    interaction_matrix_batch,
     interaction_matrix_inverse,
+    interaction_matrix_scalar,
     paper_twist,
     skew,
     theta_u,
+    theta_u_batch,
 )
 from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg
 
 # The paper's initial and desired tag poses in the camera (docs/design.md, section 4).
 X_CT0 = pose_from_xyz_rxyz_deg([0.1, -0.05, 0.26], [165, 10, 179])
 X_CdT = pose_from_xyz_rxyz_deg([-0.14, 0.115, 0.35], [178, -20, 147])
+EPS = np.finfo(float).eps
+
+
+def rotation_stack(rng, n) -> np.ndarray:
+    """n rotations (n, 3, 3): small angles, angles near π and the rest."""
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    angles = rng.uniform(0.0, np.pi, n)
+    angles[0::4] = 10.0 ** rng.uniform(-9, -2, len(angles[0::4]))
+    angles[1::4] = np.pi - 10.0 ** rng.uniform(-8, -1, len(angles[1::4]))
+    return Rotation.from_rotvec(axes * angles[:, None]).as_matrix()
 
 
 def _exp_twist(V_paper) -> RigidTransform:
@@ -126,6 +141,38 @@ def test_closed_form_inverse(seed):
     np.testing.assert_allclose(
         L_inv, np.linalg.inv(interaction_matrix(R, x, y, Z)), rtol=1e-10, atol=1e-10
     )
+
+
+def test_theta_u_batch_is_theta_u_on_a_stack():
+    R = rotation_stack(np.random.default_rng(0), 400)
+    R[0] = np.eye(3)
+    tu = theta_u_batch(R)
+    np.testing.assert_array_equal(tu[0], 0.0)
+    for R_k, tu_k in zip(R, tu, strict=True):
+        ref = theta_u(R_k)
+        # Same branches; numpy's arctan2 on arrays may round unlike math.atan2.
+        atol = 8 * EPS * np.linalg.norm(ref)
+        np.testing.assert_allclose(tu_k, ref, rtol=0, atol=atol)
+
+
+def test_interaction_matrix_batch_is_interaction_matrix_on_a_stack():
+    rng = np.random.default_rng(1)
+    R = rotation_stack(rng, 300)
+    tu = np.array([theta_u(R_k) for R_k in R])
+    x, y = rng.uniform(-0.6, 0.6, (2, 300))
+    Z = rng.uniform(0.1, 1.0, 300)
+    L = interaction_matrix_batch(R, tu, x, y, Z)
+    for k in range(300):
+        ref = interaction_matrix(R[k], x[k], y[k], Z[k])
+        np.testing.assert_array_equal(L[k, 0:5], ref[0:5])
+        # Row 6, L_ω's: numpy's tan and BLAS's [θu]×² round their own way.
+        atol = 8 * EPS * np.abs(ref[5]).max()
+        np.testing.assert_allclose(L[k, 5], ref[5], rtol=0, atol=atol)
+        scalar = interaction_matrix_scalar(R[k].tolist(), tu[k], x[k], y[k], Z[k])
+        np.testing.assert_allclose(L[k], scalar, rtol=0, atol=atol)
+    # Z = 0: inf and NaN, no error.
+    L0 = interaction_matrix_batch(R[:1], tu[:1], x[:1], y[:1], np.zeros(1))
+    assert np.isinf(L0[0, 3, 0]) and np.isfinite(L0[0, 5]).all()
 
 
 def test_twist_order_conversion():

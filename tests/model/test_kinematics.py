@@ -1,5 +1,8 @@
 """Kinematics and statics against independent computations: finite
-differences, Drake's own algebra and a linear solve."""
+differences, Drake's own algebra and a linear solve; the Jacobian's batch
+form against the one-pose forms."""
+
+from types import SimpleNamespace
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -11,6 +14,8 @@ from cdpr_drake.model.kinematics import (
     cable_vectors,
     gravity_wrench,
     jacobian,
+    jacobian_batch,
+    jacobian_scalar,
     pose_from_xyz_rxyz_deg,
     pretensioned_lengths,
     static_tensions,
@@ -99,3 +104,27 @@ def test_unstretched_lengths_invert_the_cable_law():
     d = cable_lengths(ROBOT, X_WP0)
     np.testing.assert_allclose(ROBOT.EA / l * (d - l), tau, rtol=1e-12)
     np.testing.assert_allclose(unstretched_lengths(ROBOT, X_WP0, 0 * tau), d)
+
+
+def test_jacobian_batch_is_jacobian_at_each_pose():
+    rng = np.random.default_rng(2)
+    R_WP = Rotation.from_rotvec(rng.normal(0.0, 0.5, (200, 3))).as_matrix()
+    p_WP = X_WP0.translation() + rng.uniform(-0.2, 0.2, (200, 3))
+    A = jacobian_batch(ROBOT, R_WP, p_WP)
+    assert A.shape == (200, ROBOT.num_cables, 6)
+    for k in range(200):
+        X_WP = RigidTransform(RotationMatrix(R_WP[k]), p_WP[k])
+        # Stacked matmuls against BLAS's 3×3 products (jacobian) and Python
+        # floats (jacobian_scalar): a few ulps of the unit vectors.
+        atol = 8 * np.finfo(float).eps
+        np.testing.assert_allclose(A[k], jacobian(ROBOT, X_WP), rtol=0, atol=atol)
+        np.testing.assert_allclose(
+            A[k], jacobian_scalar(ROBOT, X_WP), rtol=0, atol=atol
+        )
+    # A cable of zero length: a row of NaN, as jacobian_scalar, the others kept.
+    p_WA = ROBOT.p_WA.copy()
+    p_WA[0] = ROBOT.p_PB[0]  # B_1 on A_1 at the identity pose
+    robot = SimpleNamespace(p_WA=p_WA, p_PB=ROBOT.p_PB)
+    A0 = jacobian_batch(robot, np.eye(3)[None], np.zeros((1, 3)))[0]
+    assert np.isnan(A0[0]).all() and np.isfinite(A0[1:]).all()
+    np.testing.assert_array_equal(A0, jacobian_scalar(robot, RigidTransform()))
