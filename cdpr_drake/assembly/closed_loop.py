@@ -1,10 +1,13 @@
 """The paper's Fig. 4 as one Drake Diagram: 2½D visual servoing of the CDPR
 with the tension correction algorithm, discrete controller, continuous plant.
 
-`make_diagram(scenario)` is a plain function (manipulation/station.py style)
-that adds every block with the name it has in Fig. 4 and returns the diagram
-and handles; `run(scenario, out)` builds, simulates and writes the run
-directory (hardware_sim.py style).
+`add_closed_loop(builder, scenario)` adds Fig. 4 into a caller's
+DiagramBuilder as a short list of parts (parts.py), each block under the
+name it has in Fig. 4, and returns Handles; `make_diagram(scenario)` is a
+builder, that call, the signals exported as named output ports (SIGNALS),
+and Build() (manipulation/station.py style). `set_settled_state` and
+`settled_context` give the start every run has, so that a plain pydrake
+Simulator runs the diagram as simulation.closed_loop.simulate does.
 
 Timing. The controller is sampled at T = 1 / control_rate_hz. At t_k = k T
 the camera exposes a frame; FeatureExtraction processes it at t_k + latency/2
@@ -17,64 +20,59 @@ at the TCA rate and the TCA updates latency/2 after them. The VS and TCA
 outputs are both held, so their sum into the winches is held too.
 
 Stability. The criterion of eq. 10 (Π, and the number of taut cables) is
-not a block of the E-type diagram: `logged_signals` computes it after the
-run from the logged poses, features and tensions, with
-stability.stability_batch. Speed: Π is computed after the run from
-the logs in one vectorised pass — it feeds nothing in the loop, and the
-online monitor cost ~13% of the E4 loop. StabilityMonitor, the online form,
-is for the tracking runs (tracking.py), whose failure rule reads Π during
-the run.
+not a block of the E-type diagram: it feeds nothing in the loop, so
+simulation.closed_loop computes it after the run from the logged poses,
+features and tensions in one vectorised pass (stability.stability_batch).
+StabilityMonitor, the online form, is for the tracking runs (tracking.py),
+whose failure rule reads Π during the run.
 """
 
 import dataclasses
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
 
-from cdpr_drake.model.camera import pose_config
-from cdpr_drake.model.faults import CAMERA_KINDS, SENSOR_KINDS, WINCH_KINDS
-from cdpr_drake.model.features import (
-    features_from_pose,
+from cdpr_drake.assembly.parts import (
+    CableRobot,
+    CameraParts,
+    ServoLoop,
+    TensionManagement,
+    add_cable_robot,
+    add_camera,
+    add_loggers,
+    add_servo_loop,
+    add_tension_management,
+    add_visualization,
+    export_outputs,
+    fault_systems,
 )
-from cdpr_drake.model.kinematics import (
-    pretensioned_lengths,
-    unstretched_lengths,
-)
+from cdpr_drake.common.errors import ConfigError
+from cdpr_drake.model.features import features_from_pose
+from cdpr_drake.model.kinematics import pretensioned_lengths, unstretched_lengths
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.model.scenario import Models, Scenario, make_models
 from cdpr_drake.model.tda import tension_distribution
-from cdpr_drake.systems.camera import GeometricCamera, add_rendered_camera
-from cdpr_drake.systems.control import (
-    Adjoint,
-    CableJacobian,
-    PoseEstimator,
-    VisualServoLaw,
-)
-from cdpr_drake.systems.faults import (
-    CableBreak,
-    CameraFaults,
-    SensorFaults,
-    WinchFaults,
-)
+from cdpr_drake.systems.control import Adjoint, CableJacobian, PoseEstimator
 from cdpr_drake.systems.feature_extraction import FeatureExtraction
 from cdpr_drake.systems.plant import CablePlant
 from cdpr_drake.systems.sensors import TensionSensors
 from cdpr_drake.systems.tca import TensionCorrection
 from cdpr_drake.systems.tda import TdaLengthCorrection, TensionDistribution
-from cdpr_drake.systems.winches import Winches, add_cable_length_feed
+from cdpr_drake.systems.winches import Winches
 
 
 @dataclasses.dataclass
 class Handles:
-    """The systems and loggers that callers of make_diagram read."""
+    """The systems, ports and loggers of Fig. 4 that a caller reads."""
 
     plant: CablePlant
     winches: Winches
     sensors: TensionSensors
     feature_extraction: FeatureExtraction
-    law: VisualServoLaw
+    # The VisualServoLaw, or the caller's system in its place.
+    law: LeafSystem
     estimator: PoseEstimator
     # None with tension_management "tda", which has the two below instead.
     tca: TensionCorrection | None
@@ -89,8 +87,13 @@ class Handles:
     # With tension_management "tda": the TDA and its length correction.
     tda: TensionDistribution | None = None
     tda_correction: TdaLengthCorrection | None = None
-    # The scenario built, for what logged_signals computes from the logs.
+    # The scenario built, for the settled start and what is computed after
+    # the run from the logs.
     scenario: Scenario | None = None
+    # The output ports of SIGNALS, by name (make_diagram exports them).
+    ports: dict = dataclasses.field(default_factory=dict)
+    adjoint: Adjoint | None = None
+    jacobian: CableJacobian | None = None
 
 
 def initial_lengths(scenario: Scenario, robot: Robot) -> np.ndarray:
@@ -112,8 +115,6 @@ def initial_lengths(scenario: Scenario, robot: Robot) -> np.ndarray:
         else:
             l, _ = pretensioned_lengths(robot, X_WP0, tau_min=scenario.pretension_min_N)
     except ValueError:  # the true robot (model errors) cannot hold it
-        from cdpr_drake.common.errors import ConfigError
-
         raise ConfigError(
             f"initial_pose: the true robot (model errors of seed {scenario.seed}) "
             f"cannot hold the platform there with every tension ≥ "
@@ -121,8 +122,6 @@ def initial_lengths(scenario: Scenario, robot: Robot) -> np.ndarray:
         ) from None
     for c in scenario.slack_cables:
         if not 1 <= c <= robot.num_cables:
-            from cdpr_drake.common.errors import ConfigError
-
             raise ConfigError(
                 f"slack_cables: expected cable numbers 1 to {robot.num_cables}, got {c}"
             )
@@ -147,6 +146,28 @@ def settled_state(scenario: Scenario, robot: Robot, lengths) -> np.ndarray:
     return x
 
 
+def set_settled_state(handles, root_context: Context) -> np.ndarray:
+    """Writes the start of every run into `root_context` (a context of the
+    diagram that holds handles.plant): the plant state after settling for
+    settle_s at the initial lengths (settled_state). Returns that state.
+    Works with the Handles of Fig. 4 and the TrackingHandles alike."""
+    x0 = settled_state(
+        handles.scenario, handles.models.true_robot, handles.initial_lengths
+    )
+    context = handles.plant.GetMyMutableContextFromRoot(root_context)
+    context.SetContinuousState(x0)
+    return x0
+
+
+def settled_context(diagram: Diagram, handles) -> Context:
+    """A new context of `diagram` at the settled start (set_settled_state),
+    for a plain Simulator: Simulator(diagram, settled_context(diagram, h))
+    runs as simulation.closed_loop.simulate does."""
+    context = diagram.CreateDefaultContext()
+    set_settled_state(handles, context)
+    return context
+
+
 def desired_features(scenario: Scenario) -> np.ndarray:
     """s* = [0, 0, 0, x*, y*, 0]: the features of the desired tag pose."""
     X_CdT = scenario.camera.X_CdT_transform()
@@ -154,257 +175,188 @@ def desired_features(scenario: Scenario) -> np.ndarray:
     return s
 
 
-def make_diagram(
-    scenario: Scenario, models: Models | None = None, meshcat=None, out_dir=None
-):
-    """Builds Fig. 4 from a scenario. Returns (diagram, Handles).
+def add_closed_loop(
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    models: Models | None = None,
+    meshcat=None,
+    out_dir=None,
+    *,
+    law: LeafSystem | None = None,
+) -> Handles:
+    """Adds the scenario's Fig. 4 into `builder` (which may hold systems of
+    the caller's) and returns its Handles; handles.ports names the signals
+    a caller may log, connect or export (make_diagram exports them all).
 
-    With a Meshcat, the run is drawn there (and can be recorded); with an
-    out_dir, a rendered camera's frames are also saved there as an annotated
-    video and a contact sheet."""
+    The start is set apart: a context of the built diagram has the platform
+    at the world origin; set_settled_state (or settled_context) puts it at
+    rest on its cables, as every run starts. `law` replaces the
+    VisualServoLaw by a system of the caller's (add_servo_loop). With a
+    Meshcat, the run is drawn there; with an out_dir, a rendered camera's
+    frames are saved there as an annotated video and a contact sheet."""
     scenario.validate()
     models = models or make_models(scenario)
-    robot, nominal = models.true_robot, models.nominal_robot
-    m = robot.num_cables
-    T = scenario.control_period
-    latency = scenario.latency_s
-    X_WP0 = scenario.initial_pose.to_rigid_transform("initial_pose")
-    lengths0 = initial_lengths(scenario, robot)
+    lengths0 = initial_lengths(scenario, models.true_robot)
     s_star = desired_features(scenario)
+    # The robot, the camera and the controller, in the order of Fig. 4.
+    robot = add_cable_robot(
+        builder,
+        models.true_robot,
+        lengths0,
+        sensor_period=scenario.tension_period,
+        seed=scenario.seed,
+        ideal=scenario.ideal,
+        faults=scenario.faults,
+    )
+    camera = add_camera(
+        builder, scenario, models, robot.plant.X_WP_output, out_dir=out_dir
+    )
+    servo = add_servo_loop(
+        builder, scenario, models, camera.feature_extraction, s_desired=s_star, law=law
+    )
+    tension = add_tension_management(
+        builder,
+        scenario,
+        models,
+        tension_measured=robot.tension_measured_output,
+        X_WP_hat=servo.X_WP_hat_output,
+        cable_velocity_vs=servo.cable_velocity_output,
+    )
+    builder.Connect(tension.command_output, robot.cable_velocity_command_input)
+    ports = signal_ports(robot, camera, servo, tension)
+    loggers = add_loggers(
+        builder,
+        {k: ports[k] for k in LOGGED_SIGNALS if k in ports},
+        scenario.log_period,
+    )
+    if meshcat is not None:
+        add_visualization(
+            builder, meshcat, scenario, models, robot, servo.X_WP_hat_output
+        )
+    return Handles(
+        plant=robot.plant,
+        winches=robot.winches,
+        sensors=robot.sensors,
+        feature_extraction=camera.feature_extraction,
+        law=servo.law,
+        estimator=servo.estimator,
+        tca=tension.tca,
+        loggers=loggers,
+        models=models,
+        s_desired=s_star,
+        initial_lengths=lengths0,
+        faults=fault_systems(robot, camera),
+        camera_video=camera.video,
+        tda=tension.tda,
+        tda_correction=tension.tda_correction,
+        scenario=scenario,
+        ports=ports,
+        adjoint=servo.adjoint,
+        jacobian=servo.jacobian,
+    )
 
-    true_camera = dataclasses.replace(scenario.camera, period_s=T)
-    true_camera.X_PC = pose_config(models.true_X_PC)
-    if scenario.ideal:
-        true_camera.pixel_noise_std_px = 0.0
-    nominal_camera = dataclasses.replace(scenario.camera, period_s=T)
 
+def make_diagram(
+    scenario: Scenario,
+    models: Models | None = None,
+    meshcat=None,
+    out_dir=None,
+    *,
+    law: LeafSystem | None = None,
+):
+    """Builds Fig. 4 from a scenario (add_closed_loop), every signal of
+    handles.ports exported under its name. Returns (diagram, Handles)."""
     builder = DiagramBuilder()
-    camera_video = None
-    plant = builder.AddNamedSystem("CablePlant", CablePlant(robot))
-    winches = builder.AddNamedSystem(
-        "Winches", Winches.from_robot(robot, initial_lengths=lengths0)
-    )
-    sensors = builder.AddNamedSystem(
-        "TensionSensors",
-        TensionSensors.from_robot(
-            robot,
-            period=scenario.tension_period,
-            seed=scenario.seed,
-            ideal=scenario.ideal,
-        ),
-    )
-    kinds = {f.kind for f in scenario.faults}
-    fault_systems = {}
-    if kinds & set(CAMERA_KINDS):
-        k = true_camera.intrinsics
-        fault_systems["camera"] = builder.AddNamedSystem(
-            "CameraFaults",
-            CameraFaults(
-                T,
-                scenario.faults,
-                scenario.seed,
-                source="image" if true_camera.mode == "rendered" else "corners",
-                size=(k.width, k.height),
-            ),
-        )
-    camera_faults = fault_systems.get("camera")
-    if true_camera.mode == "rendered":
-        image = add_rendered_camera(builder, plant.X_WP_output, true_camera)
-        features = builder.AddNamedSystem(
-            "FeatureExtraction",
-            FeatureExtraction(nominal_camera, source="image", offset=latency / 2),
-        )
-        if camera_faults is not None:
-            builder.Connect(image, camera_faults.rgb_image_input)
-            image = camera_faults.rgb_image_output
-        builder.Connect(image, features.rgb_image_input)
-        if out_dir is not None:
-            from cdpr_drake.systems.visualizer import add_camera_video
+    handles = add_closed_loop(builder, scenario, models, meshcat, out_dir, law=law)
+    export_outputs(builder, handles.ports)
+    diagram = builder.Build()
+    diagram.set_name(f"Fig4_{scenario.experiment}")
+    return diagram, handles
 
-            camera_video = add_camera_video(
-                builder,
-                nominal_camera,
-                image,
-                features.X_CT_output,
-                features.visible_output,
-                out_dir,
-                offset=latency / 2,
-            )
-    else:
-        camera = builder.AddNamedSystem("Camera", GeometricCamera(true_camera))
-        builder.Connect(plant.X_WP_output, camera.X_WP_input)
-        features = builder.AddNamedSystem(
-            "FeatureExtraction",
-            FeatureExtraction(nominal_camera, source="corners", offset=latency / 2),
-        )
-        corners, visible = camera.corners_output, camera.visible_output
-        if camera_faults is not None:
-            builder.Connect(corners, camera_faults.corners_input)
-            builder.Connect(visible, camera_faults.visible_input)
-            corners = camera_faults.corners_output
-            visible = camera_faults.visible_output
-        builder.Connect(corners, features.corners_input)
-        builder.Connect(visible, features.corners_visible_input)
-    law = builder.AddNamedSystem(
-        "VisualServoLaw",
-        VisualServoLaw(
-            T, scenario.lambda_gain, s_star, scenario.adaptive, offset=latency
-        ),
-    )
-    adjoint = builder.AddNamedSystem("Adjoint", Adjoint(models.nominal_X_PC))
-    jac = builder.AddNamedSystem("CableJacobian", CableJacobian(nominal))
-    estimator = builder.AddNamedSystem(
-        "PoseEstimator", PoseEstimator(T, X_WP0, offset=latency)
-    )
-    tca = tda = tda_correction = None
-    if scenario.tension_management == "tda":
-        # The TDA at the estimate of this period's start (the estimator
-        # updates at t_k + latency), then the correction, latency/2 after
-        # the sensors as the TCA.
-        tda = builder.AddNamedSystem(
-            "TensionDistribution",
-            TensionDistribution(
-                nominal,
-                scenario.tda_period,
-                scenario.tda.tau_lb_N,
-                nominal.max_tension,
-                scenario.tda.tau_ref_N,
-                offset=latency / 4,
-            ),
-        )
-        tda_correction = builder.AddNamedSystem(
-            "TdaLengthCorrection",
-            TdaLengthCorrection(
-                scenario.tda_period,
-                nominal,
-                scenario.tda.k,
-                scenario.tda.deadband_N,
-                offset=latency / 2,
-            ),
-        )
-        correction = tda_correction.cable_velocity_correction_output
-    else:
-        # "none", or "tca" with tca.enabled false: the TCA that never acts.
-        tca = builder.AddNamedSystem(
-            "TensionCorrection",
-            TensionCorrection(
-                scenario.tca_period,
-                m,
-                scenario.tca.tau_threshold_N,
-                scenario.tca.k_c,
-                enabled=scenario.tca_active,
-                offset=latency / 2,
-            ),
-        )
-        correction = tca.cable_velocity_correction_output
-    adder = builder.AddNamedSystem(
-        "VS+TDA" if tda is not None else "VS+TCA", Adder(2, m)
-    )
-    for name in ("features", "depth", "theta_u_CdC", "visible"):
-        builder.Connect(features.GetOutputPort(name), law.GetInputPort(name))
-    builder.Connect(law.V_C_C_output, adjoint.V_C_C_input)
-    builder.Connect(adjoint.V_P_P_output, jac.V_P_P_input)
-    builder.Connect(adjoint.V_P_P_output, estimator.V_P_P_input)
-    builder.Connect(estimator.X_WP_hat_output, jac.X_WP_hat_input)
-    builder.Connect(plant.tension_output, sensors.tension_true_input)
-    # The readings the controller gets, after the sensor faults if any.
-    tension_measured = sensors.tension_measured_output
-    if kinds & set(SENSOR_KINDS):
-        fault_systems["sensor"] = builder.AddNamedSystem(
-            "SensorFaults", SensorFaults(m, scenario.faults)
-        )
-        builder.Connect(
-            tension_measured, fault_systems["sensor"].tension_measured_input
-        )
-        tension_measured = fault_systems["sensor"].tension_measured_output
-    if tda is not None:
-        builder.Connect(estimator.X_WP_hat_output, tda.X_WP_hat_input)
-        builder.Connect(tension_measured, tda_correction.tension_measured_input)
-        builder.Connect(
-            tda.tension_desired_output, tda_correction.tension_desired_input
-        )
-    else:
-        builder.Connect(tension_measured, tca.tension_measured_input)
-    builder.Connect(jac.cable_velocity_output, adder.get_input_port(0))
-    builder.Connect(correction, adder.get_input_port(1))
-    command = adder.get_output_port()
-    if kinds & set(WINCH_KINDS):
-        fault_systems["winch"] = builder.AddNamedSystem(
-            "WinchFaults", WinchFaults(m, scenario.faults)
-        )
-        builder.Connect(command, fault_systems["winch"].cable_velocity_command_input)
-        command = fault_systems["winch"].cable_velocity_command_output
-    builder.Connect(command, winches.cable_velocity_command_input)
-    lengths = add_cable_length_feed(builder, winches)
-    if "cable_break" in kinds:
-        fault_systems["cable"] = builder.AddNamedSystem(
-            "CableBreak", CableBreak(m, scenario.faults)
-        )
-        builder.Connect(lengths, fault_systems["cable"].cable_length_input)
-        lengths = fault_systems["cable"].cable_length_output
-    builder.Connect(lengths, plant.cable_length_input)
 
-    period = scenario.log_period
-    log = {
-        "cable_length": winches.cable_length_output,
-        "cable_velocity": winches.cable_velocity_output,
-        "cable_velocity_vs": jac.cable_velocity_output,
-        # The tension management's δl̇, the TDA's correction in "tda" mode.
-        "cable_velocity_tca": correction,
-        "tension_true": plant.tension_output,
-        "tension_measured": tension_measured,
+# The signals of Fig. 4 a user reads: name -> (what, unit). make_diagram
+# exports them all; LOGGED_SIGNALS go to signals.npz.
+SIGNALS = {
+    "X_WP": ("the platform's pose in W (RigidTransform)", "m"),
+    "V_WP_W": ("the platform's spatial velocity [ω; v] in W", "rad/s, m/s"),
+    "state": ("the plant state [q_WP (w, x, y, z); p_WP; ω_WP_W; v_WP_W]", "SI"),
+    "tension_true": ("the cable tensions τ", "N"),
+    "tension_measured": ("the readings the controller gets (faults in)", "N"),
+    "cable_length": ("the unstretched cable lengths l of the winches", "m"),
+    "cable_velocity": ("the winches' cable velocities l̇", "m/s"),
+    "cable_velocity_command": ("the winch command (VS + correction)", "m/s"),
+    "cable_velocity_vs": ("the VS part of the command, J(X̂_WP) V_P_P", "m/s"),
+    "cable_velocity_tca": ("the tension management's correction δl̇", "m/s"),
+    "tension_desired": ("the TDA's tensions τ_d (tension_management tda)", "N"),
+    "X_CT": ("the tag's pose in the camera, measured (RigidTransform)", "m"),
+    "features": ("s = [p_CdC; x_o; y_o; θu_z] (eq. 2)", "m, 1, 1, rad"),
+    "depth": ("Z, the tag centre's depth in C", "m"),
+    "theta_u_CdC": ("θu of R_CdC", "rad"),
+    "image_point": ("the tag centre (x_o, y_o), normalised", "1"),
+    "target_visible": ("1 if the tag was detected, else 0", "1"),
+    "V_C_C": ("the VS law's camera twist [ω; v] in C", "rad/s, m/s"),
+    "V_P_P": ("the platform twist [ω; v] in P (Adjoint of V_C_C)", "rad/s, m/s"),
+    "X_WP_hat": ("the pose estimate X̂_WP (RigidTransform)", "m"),
+    "p_WP_hat": ("the estimate's position", "m"),
+    "quat_WP_hat": ("the estimate's quaternion (w, x, y, z)", "1"),
+}
+
+
+# The signals of signals.npz, in the order they are logged.
+LOGGED_SIGNALS = (
+    "cable_length",
+    "cable_velocity",
+    "cable_velocity_vs",
+    "cable_velocity_tca",
+    "tension_true",
+    "tension_measured",
+    "state",
+    "p_WP_hat",
+    "quat_WP_hat",
+    "features",
+    "depth",
+    "theta_u_CdC",
+    "image_point",
+    "target_visible",
+    "tension_desired",
+)
+
+
+def signal_ports(
+    robot: CableRobot,
+    camera: CameraParts,
+    servo: ServoLoop,
+    tension: TensionManagement,
+) -> dict:
+    """The output ports of the SIGNALS, by name, from the parts of Fig. 4
+    (tension_desired only with a TDA)."""
+    plant, features = robot.plant, camera.feature_extraction
+    ports = {
+        "X_WP": plant.X_WP_output,
+        "V_WP_W": plant.V_WP_W_output,
         "state": plant.state_output,
-        "p_WP_hat": estimator.p_WP_hat_output,
-        "quat_WP_hat": estimator.quat_WP_hat_output,
+        "tension_true": plant.tension_output,
+        "tension_measured": robot.tension_measured_output,
+        "cable_length": robot.winches.cable_length_output,
+        "cable_velocity": robot.winches.cable_velocity_output,
+        "cable_velocity_command": tension.command_output,
+        "cable_velocity_vs": servo.cable_velocity_output,
+        "cable_velocity_tca": tension.correction_output,
+        "X_CT": features.X_CT_output,
         "features": features.features_output,
         "depth": features.depth_output,
         "theta_u_CdC": features.theta_u_output,
         "image_point": features.image_point_output,
         "target_visible": features.visible_output,
+        "V_C_C": servo.law.GetOutputPort("V_C_C"),
+        "V_P_P": servo.adjoint.V_P_P_output,
+        "X_WP_hat": servo.X_WP_hat_output,
+        "p_WP_hat": servo.estimator.p_WP_hat_output,
+        "quat_WP_hat": servo.estimator.quat_WP_hat_output,
     }
-    if tda is not None:
-        log["tension_desired"] = tda.tension_desired_output
-    loggers = {k: LogVectorOutput(port, builder, period) for k, port in log.items()}
-    for logger, name in zip(loggers.values(), loggers, strict=True):
-        logger.set_name(f"log_{name}")
-
-    if meshcat is not None:
-        from cdpr_drake.systems.visualizer import add_visualizer
-
-        add_visualizer(
-            builder,
-            meshcat,
-            robot,
-            plant.X_WP_output,
-            plant.tension_output,
-            estimator.X_WP_hat_output,
-            tau_threshold=scenario.tca.tau_threshold_N,
-            X_WT=scenario.camera.X_WT_transform(),
-            X_PC=models.true_X_PC,
-            camera_intrinsics=scenario.camera.intrinsics,
-        )
-
-    diagram = builder.Build()
-    diagram.set_name(f"Fig4_{scenario.experiment}")
-    handles = Handles(
-        plant=plant,
-        winches=winches,
-        sensors=sensors,
-        feature_extraction=features,
-        law=law,
-        estimator=estimator,
-        tca=tca,
-        loggers=loggers,
-        models=models,
-        s_desired=s_star,
-        initial_lengths=lengths0,
-        faults=fault_systems,
-        camera_video=camera_video,
-        tda=tda,
-        tda_correction=tda_correction,
-        scenario=scenario,
-    )
-    return diagram, handles
+    if tension.tda is not None:
+        ports["tension_desired"] = tension.tda.tension_desired_output
+    return ports
 
 
 # The blocks of the paper's Fig. 4, by the names make_diagram gives them.

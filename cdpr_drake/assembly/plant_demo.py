@@ -19,31 +19,20 @@ import dataclasses
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import (
-    SimulatorConfig,
-)
+from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from cdpr_drake.model.kinematics import (
-    pose_from_xyz_rxyz_deg,
-    pretensioned_lengths,
-)
+from cdpr_drake.assembly.parts import add_cable_robot, add_loggers, export_outputs
+from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg, pretensioned_lengths
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.systems.plant import CablePlant
-from cdpr_drake.systems.sensors import TensionSensors
-from cdpr_drake.systems.visualizer import (
-    add_visualizer,
-)
-from cdpr_drake.systems.winches import Winches, add_cable_length_feed
+from cdpr_drake.systems.visualizer import add_visualizer
 
 # The paper's initial pose (Sec. IV-B), ViSP Rxyz Euler angles.
 X_WP0_XYZ = [0.202, 0.118, 0.268]
-
-
 X_WP0_RXYZ_DEG = [-18.0, 10.0, 4.0]
-
 
 DURATION_S = 8.0
 
@@ -56,6 +45,7 @@ class LengthProfile:
     l: np.ndarray
 
     def trajectory(self) -> PiecewisePolynomial:
+        """The lengths as a first-order hold (its derivative: the command)."""
         return PiecewisePolynomial.FirstOrderHold(self.t, self.l.T)
 
     def __call__(self, t: float) -> np.ndarray:
@@ -85,6 +75,7 @@ def scripted_length_profile(robot: Robot, dt: float = 0.25) -> LengthProfile:
 
 
 def initial_pose() -> RigidTransform:
+    """The demo's start X_WP0: the paper's initial pose."""
     return pose_from_xyz_rxyz_deg(X_WP0_XYZ, X_WP0_RXYZ_DEG)
 
 
@@ -101,6 +92,7 @@ def make_plant_only_diagram(robot: Robot, profile: LengthProfile):
 
 
 def default_simulator_config() -> SimulatorConfig:
+    """The demo's integrator: error-controlled RK3."""
     # RK3 with error control: 8 s of the demo in ~3.4k derivative evaluations,
     # and within 1 µm of an RK5 run at 1e-10 (benchmark and test_plant).
     return SimulatorConfig(
@@ -124,43 +116,44 @@ class PlantDemoConfig:
 
 def make_plant_demo_diagram(robot: Robot, config: PlantDemoConfig, meshcat=None):
     """LengthProfile' (velocity commands) → Winches → CablePlant →
-    TensionSensors, with loggers, and a CdprVisualizer on the true pose and
-    tensions if a Meshcat is given. Returns (diagram, handles)."""
+    TensionSensors (the cable robot part of Fig. 4, add_cable_robot), with
+    loggers, and a CdprVisualizer on the true pose and tensions if a Meshcat
+    is given. Returns (diagram, handles): a dict of the plant, winches,
+    sensors, loggers and ports (the logged signals by name, also exported
+    from the diagram)."""
     profile = scripted_length_profile(robot)
     builder = DiagramBuilder()
+    cdpr = add_cable_robot(
+        builder,
+        robot,
+        profile.l[0],
+        sensor_period=1.0 / config.sensor_rate_hz,
+        seed=config.seed,
+        ideal=config.ideal_sensors,
+    )
     command = builder.AddNamedSystem(
         "WinchCommand", TrajectorySource(profile.trajectory().derivative())
     )
-    winches = builder.AddNamedSystem(
-        "Winches", Winches.from_robot(robot, initial_lengths=profile.l[0])
-    )
-    plant = builder.AddNamedSystem("CablePlant", CablePlant(robot))
-    sensors = builder.AddNamedSystem(
-        "TensionSensors",
-        TensionSensors.from_robot(
-            robot,
-            period=1.0 / config.sensor_rate_hz,
-            seed=config.seed,
-            ideal=config.ideal_sensors,
-        ),
-    )
-    builder.Connect(command.get_output_port(), winches.cable_velocity_command_input)
-    builder.Connect(add_cable_length_feed(builder, winches), plant.cable_length_input)
-    builder.Connect(plant.tension_output, sensors.tension_true_input)
-    period = 1.0 / config.log_rate_hz
-    loggers = {
-        "cable_length": LogVectorOutput(winches.cable_length_output, builder, period),
-        "cable_velocity": LogVectorOutput(
-            winches.cable_velocity_output, builder, period
-        ),
-        "tension_true": LogVectorOutput(plant.tension_output, builder, period),
-        "tension_measured": LogVectorOutput(
-            sensors.tension_measured_output, builder, period
-        ),
-        "state": LogVectorOutput(plant.state_output, builder, period),
+    builder.Connect(command.get_output_port(), cdpr.cable_velocity_command_input)
+    ports = {
+        "cable_length": cdpr.winches.cable_length_output,
+        "cable_velocity": cdpr.winches.cable_velocity_output,
+        "tension_true": cdpr.plant.tension_output,
+        "tension_measured": cdpr.tension_measured_output,
+        "state": cdpr.plant.state_output,
     }
+    loggers = add_loggers(builder, ports, 1.0 / config.log_rate_hz)
     if meshcat is not None:
-        add_visualizer(builder, meshcat, robot, plant.X_WP_output, plant.tension_output)
+        add_visualizer(
+            builder, meshcat, robot, cdpr.plant.X_WP_output, cdpr.plant.tension_output
+        )
+    export_outputs(builder, ports)
     diagram = builder.Build()
     diagram.set_name("plant_demo")
-    return diagram, dict(plant=plant, winches=winches, loggers=loggers)
+    return diagram, dict(
+        plant=cdpr.plant,
+        winches=cdpr.winches,
+        sensors=cdpr.sensors,
+        loggers=loggers,
+        ports=ports,
+    )
