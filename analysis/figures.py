@@ -15,8 +15,9 @@ matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis.metrics import pose_errors, stability_offline, taut_count  # noqa: E402
+from analysis.metrics import stability_offline  # noqa: E402
 from analysis.plots import save  # noqa: E402
+from cdpr_drake.simulation.metrics import pose_errors, taut_count  # noqa: E402
 
 EXPERIMENTS = ("E1", "E2", "E3", "E4", "E5", "E6")
 COLORS = {

@@ -22,9 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from analysis import figures
-from analysis.metrics import metrics_from_signals, stability_offline
+from analysis.metrics import stability_offline
 from analysis.runs import run_all, scenario_overrides
 from cdpr_drake.common.files import write_json
+from cdpr_drake.simulation.metrics import metrics_from_signals
 from cdpr_drake.simulation.run_dir import read_run
 
 EXPERIMENTS = figures.EXPERIMENTS
@@ -502,7 +503,7 @@ def report_text(evidence: Evidence, rows: list[dict], metas: dict, settings: str
         "Run status: " + "; ".join(status) + ".",
         "",
         "Π is eq. 10 with the rows of cables below τ_t removed, recomputed "
-        "offline from the logs (analysis/metrics.py); the online "
+        "offline from the logs (cdpr_drake/simulation/metrics.py); the online "
         "`stability_min_eig` agrees to round-off. Recovery is when a cable's "
         "measured tension reaches τ_t and stays there.",
         "",

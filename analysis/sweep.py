@@ -5,7 +5,7 @@ sample, grid axes (dotted scenario keys with value lists, all combinations)
 and an optional Monte-Carlo block (n samples per grid point, each with its
 own scenario seed and random parameters, all drawn from the spec's seed).
 Each sample is one `closed_loop.run` into OUT/<name>/ with its metrics.json
-(analysis.metrics); the sweep then writes
+(cdpr_drake.simulation.metrics); the sweep then writes
 
     OUT/summary.csv, OUT/summary.json   one row per sample: name, status,
                                         failure, parameters, metrics
@@ -275,10 +275,10 @@ def _done(run_dir: Path, scenario) -> dict | None:
 def run_sample(sample: Sample, out: str) -> dict:
     """Runs one sample into out/<name>; returns its summary row. Never
     raises: a failure is the row's status and reason."""
-    from analysis.metrics import compute_metrics
     from cdpr_drake.common.files import write_json
     from cdpr_drake.model.scenario import load_scenario
     from cdpr_drake.simulation.closed_loop import run
+    from cdpr_drake.simulation.metrics import compute_metrics
 
     run_dir = Path(out) / sample.name
     row = {"name": sample.name, "status": "failed", "failure": None, "skipped": False}

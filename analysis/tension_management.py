@@ -7,13 +7,15 @@ TCA). So `run_comparison` runs E4 and E6 once per mode into
 `out/tension_management/<mode>/<E4|E6>` ("none" is then E3/E5, "tca" E4/E6
 as the paper ran them, "tda" the alternative), and `comparison_section`
 reads those run directories back into a Markdown table. Every number comes
-from the runs (analysis.metrics); nothing is hard-coded.
+from the runs (their metrics, cdpr_drake.simulation.metrics); nothing is
+hard-coded.
 """
 
 from pathlib import Path
 
-from analysis.metrics import metrics_from_signals, stability_offline
+from analysis.metrics import stability_offline
 from cdpr_drake.common.files import write_json
+from cdpr_drake.simulation.metrics import metrics_from_signals
 from cdpr_drake.simulation.run_dir import read_run
 
 MODES = ("none", "tca", "tda")

@@ -153,11 +153,12 @@ def stability_batch(
     and X_PC for L_s, A_d, A; nominal ones for Â_d, Â).
 
     Taut, as the monitor: τ_mi ≥ τ_t, so a NaN reading is slack. `taut`
-    (N×m bool), if given, is used instead (analysis/metrics passes
-    taut_cables'). Slack rows are zeroed in A and Â, which gives the Π of
-    the monitor's removed rows (see pinv_masked). A sample whose Π is not
-    finite (a non-finite pose or reading, a singular L̂_s) gives NaN, where
-    the monitor would raise.
+    (N×m bool), if given, is used instead (a run's metrics pass
+    taut_cables', which also counts an infinite reading as slack). Slack
+    rows are zeroed in A and Â, which gives the Π of the monitor's removed
+    rows (see pinv_masked). A sample whose Π is not finite (a non-finite
+    pose or reading, a singular L̂_s) gives NaN, where the monitor would
+    raise.
     """
     p_WP = np.asarray(signals["p_WP"], dtype=float).reshape(-1, 3)
     n = len(p_WP)

@@ -10,9 +10,10 @@ import json
 
 import pytest
 
-from analysis.metrics import METRIC_FIELDS, stability_offline
+from analysis.metrics import stability_offline
 from analysis.reproduce import EXPERIMENTS, Evidence, evaluate
 from cdpr_drake.cli import main
+from cdpr_drake.simulation.metrics import METRIC_FIELDS
 from cdpr_drake.simulation.run_dir import read_run
 
 

@@ -23,12 +23,9 @@ from scipy.spatial.transform import Rotation
 
 from cdpr_drake.model import control, features, kinematics, stability
 from cdpr_drake.model.camera import CameraConfig, project_tag_corners, tag_in_view
-from cdpr_drake.model.robot import load_robot
-from cdpr_drake.model.scenario import load_scenario, make_models
 from cdpr_drake.systems.camera import GeometricCamera
 from cdpr_drake.systems.stability import StabilityMonitor
 
-ROBOT = load_robot()
 RNG = np.random.default_rng(6)
 EPS = np.finfo(float).eps
 
@@ -153,24 +150,24 @@ def test_cross_products_are_np_cross():
     np.testing.assert_array_equal(out[:, 0:3], np.cross(a, b))
 
 
-def test_jacobian_is_the_reference_bit_for_bit():
+def test_jacobian_is_the_reference_bit_for_bit(robot):
     for X in _poses(300):
         np.testing.assert_array_equal(
-            kinematics.jacobian(ROBOT, X), _jacobian_reference(ROBOT, X)
+            kinematics.jacobian(robot, X), _jacobian_reference(robot, X)
         )
-        p_AB, d, u, _ = kinematics.cable_vectors(ROBOT, X)
+        p_AB, d, u, _ = kinematics.cable_vectors(robot, X)
         np.testing.assert_array_equal(d, np.linalg.norm(p_AB, axis=1))
 
 
-def test_wrench_matrix_and_gravity_wrench_use_np_cross_bits():
+def test_wrench_matrix_and_gravity_wrench_use_np_cross_bits(robot):
     for X in _poses(50):
-        _, _, u_W, p_PB_W = kinematics.cable_vectors(ROBOT, X)
+        _, _, u_W, p_PB_W = kinematics.cable_vectors(robot, X)
         ref = np.vstack([np.cross(p_PB_W, -u_W).T, -u_W.T])
-        np.testing.assert_array_equal(kinematics.wrench_matrix(ROBOT, X), ref)
-        f = ROBOT.mass * kinematics.GRAVITY_W
-        p = X.rotation().matrix() @ ROBOT.p_PScm
+        np.testing.assert_array_equal(kinematics.wrench_matrix(robot, X), ref)
+        f = robot.mass * kinematics.GRAVITY_W
+        p = X.rotation().matrix() @ robot.p_PScm
         np.testing.assert_array_equal(
-            kinematics.gravity_wrench(ROBOT, X), np.concatenate([np.cross(p, f), f])
+            kinematics.gravity_wrench(robot, X), np.concatenate([np.cross(p, f), f])
         )
 
 
@@ -306,11 +303,11 @@ def test_tension_sensor_range_clip_is_np_clip():
 # --- the StabilityMonitor's own forms: to ~1e-15 --------------------------------
 
 
-def test_scalar_jacobian_matches_jacobian():
+def test_scalar_jacobian_matches_jacobian(robot):
     for X in _poses(200):
         np.testing.assert_allclose(
-            kinematics.jacobian_scalar(ROBOT, X),
-            kinematics.jacobian(ROBOT, X),
+            kinematics.jacobian_scalar(robot, X),
+            kinematics.jacobian(robot, X),
             rtol=0,
             atol=1e-14,
         )
@@ -378,11 +375,12 @@ def test_pinv_and_min_eig_match_numpy():
         stability.stability_min_eig(np.full((6, 6), np.nan))
 
 
-def test_stability_monitor_matches_the_straightforward_criterion():
+def test_stability_monitor_matches_the_straightforward_criterion(
+    e4_scenario, e4_models
+):
     """criterion() against eq. 10 from the public functions, as the monitor
     computed it before the speed work, on poses and estimates near the run's."""
-    scenario = load_scenario("E4")
-    models = make_models(scenario)
+    scenario, models = e4_scenario, e4_models
     monitor = StabilityMonitor(models, scenario)
     X_WT = scenario.camera.X_WT_transform()
     X_CdT = scenario.camera.X_CdT_transform()

@@ -11,7 +11,6 @@ from cdpr_drake.model.features import (
     paper_twist,
 )
 from cdpr_drake.model.kinematics import jacobian, pose_from_xyz_rxyz_deg
-from cdpr_drake.model.robot import load_robot
 from cdpr_drake.model.stability import stability_matrix, stability_min_eig, taut_cables
 from cdpr_drake.systems.control import Adjoint, CableJacobian, VisualServoLaw
 
@@ -30,8 +29,7 @@ def _L_s(X_CT, depth_scale=1.0):
     return interaction_matrix(R_CdC, s[3], s[4], depth_scale * Z)
 
 
-def _ideal():
-    robot = load_robot()
+def _ideal(robot):
     A = jacobian(robot, X_WP0)
     return dict(
         L_s=_L_s(X_CT0),
@@ -43,26 +41,26 @@ def _ideal():
     )
 
 
-def test_perfect_estimates_give_identity():
-    Pi = stability_matrix(**_ideal())
+def test_perfect_estimates_give_identity(robot):
+    Pi = stability_matrix(**_ideal(robot))
     np.testing.assert_allclose(Pi, np.eye(6), atol=1e-9)
     assert stability_min_eig(Pi) == pytest.approx(1.0, abs=1e-9)
 
 
 @pytest.mark.parametrize("slack", [[0], [0, 1], [4, 5]])
-def test_up_to_two_slack_cables_keep_identity_with_perfect_estimates(slack):
+def test_up_to_two_slack_cables_keep_identity_with_perfect_estimates(robot, slack):
     """m − 6 = 2 cables may go slack: the six or more left still span the
     twists, so A⁺ Â = I."""
     taut = np.ones(8, bool)
     taut[slack] = False
-    Pi = stability_matrix(**_ideal(), taut=taut)
+    Pi = stability_matrix(**_ideal(robot), taut=taut)
     np.testing.assert_allclose(Pi, np.eye(6), atol=1e-9)
 
 
-def test_three_slack_cables_lose_the_criterion():
+def test_three_slack_cables_lose_the_criterion(robot):
     """Sec. III: with more than two of eight cables slack rank(A) < 6, so
     rank(Π) < 6 and Π > 0 cannot hold."""
-    args = _ideal()
+    args = _ideal(robot)
     taut = np.ones(8, bool)
     taut[[0, 1, 4]] = False
     assert np.linalg.matrix_rank(args["A"][taut]) == 5
@@ -78,8 +76,7 @@ def test_three_slack_cables_lose_the_criterion():
     assert stability_min_eig(Pi) <= 1e-9
 
 
-def test_small_estimation_errors_keep_it_positive():
-    robot = load_robot()
+def test_small_estimation_errors_keep_it_positive(robot):
     Pi = stability_matrix(
         L_s=_L_s(X_CT0),
         A_d=adjoint_matrix(X_PC),
@@ -92,12 +89,11 @@ def test_small_estimation_errors_keep_it_positive():
     assert 0.0 < stability_min_eig(Pi) < 1.0
 
 
-def test_pi_is_the_closed_loop_of_the_systems():
+def test_pi_is_the_closed_loop_of_the_systems(robot):
     """ė = −λ Π e (eq. 9), with l̇ from VisualServoLaw → Adjoint →
     CableJacobian (Drake order on every port) and the "true" robot moving by
     V_P = A⁺ l̇ over its taut cables. This checks the order conventions of
     stability_matrix against the systems'."""
-    robot = load_robot()
     lam = 0.6
     s, Z, tu = features_from_pose(X_CT0, X_CdT)
     s_star = features_from_pose(X_CdT, X_CdT)[0]

@@ -9,13 +9,11 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from cdpr_drake.model import features
 from cdpr_drake.model.control import rotation_rows_from_quaternion
-from cdpr_drake.model.scenario import load_scenario, make_models
 from cdpr_drake.model.stability import pinv, pinv_masked
-from cdpr_drake.simulation.closed_loop import simulate, stability_signals
+from cdpr_drake.simulation.closed_loop import stability_signals
 from cdpr_drake.systems.stability import StabilityMonitor
 
 RNG = np.random.default_rng(6)
-OVERRIDES = ["duration_s=3", "camera.mode=geometric", "record=false"]
 
 
 def _monitor(models, scenario, signals):
@@ -44,16 +42,8 @@ def _monitor(models, scenario, signals):
     return np.array(min_eig), np.array(n_taut)
 
 
-@pytest.fixture(scope="module")
-def e4_run():
-    scenario = load_scenario("E4", OVERRIDES)
-    signals, outcome, handles = simulate(scenario)
-    assert outcome["status"] == "ok"
-    return scenario, handles.models, signals
-
-
-def test_a_run_logs_the_criterion(e4_run):
-    scenario, models, s = e4_run
+def test_a_run_logs_the_criterion(short_e4_run):
+    s = short_e4_run.signals
     n = len(s["t"])
     assert s["stability_min_eig"].shape == (n,)
     assert s["stability_min_eig"].dtype == np.float64
@@ -62,8 +52,12 @@ def test_a_run_logs_the_criterion(e4_run):
     assert np.isfinite(s["stability_min_eig"]).all()
 
 
-def test_batch_matches_the_monitor_on_a_real_run(e4_run):
-    scenario, models, s = e4_run
+def test_batch_matches_the_monitor_on_a_real_run(short_e4_run):
+    scenario, models, s = (
+        short_e4_run.scenario,
+        short_e4_run.models,
+        short_e4_run.signals,
+    )
     ref_eig, ref_taut = _monitor(models, scenario, s)
     min_eig, n_taut = stability_signals(models, scenario, s)
     np.testing.assert_array_equal(n_taut, ref_taut)
@@ -109,9 +103,8 @@ def _random_samples(scenario, models, n):
     return s
 
 
-def test_batch_matches_the_monitor_on_random_and_edge_inputs():
-    scenario = load_scenario("E4")
-    models = make_models(scenario)
+def test_batch_matches_the_monitor_on_random_and_edge_inputs(e4_scenario, e4_models):
+    scenario, models = e4_scenario, e4_models
     s = _random_samples(scenario, models, 60)
     ref_eig, ref_taut = _monitor(models, scenario, s)
     min_eig, n_taut = stability_signals(models, scenario, s)
@@ -120,9 +113,8 @@ def test_batch_matches_the_monitor_on_random_and_edge_inputs():
     np.testing.assert_allclose(min_eig, ref_eig, rtol=0, atol=1e-9)
 
 
-def test_batch_gives_nan_where_the_monitor_cannot_compute():
-    scenario = load_scenario("E4")
-    models = make_models(scenario)
+def test_batch_gives_nan_where_the_monitor_cannot_compute(e4_scenario, e4_models):
+    scenario, models = e4_scenario, e4_models
     s = _random_samples(scenario, models, 10)
     s["p_WP"][2] = np.nan
     s["depth"][7] = 0.0
