@@ -151,21 +151,24 @@ def _positive(value, field):
         raise ConfigError(f"{field}: expected a positive finite number, got {value}")
 
 
-def _exit_status(outcome: dict) -> int:
-    """0 for an ok run, 1 for a failed one, 130/143 for SIGINT/SIGTERM."""
-    from cdpr_drake.simulation.harness import EXIT_STATUS
+def _report(name: str, meta: dict, summary: str, path) -> int:
+    """Prints a run's outcome in one line and returns its exit status
+    (harness.exit_status: 0 ok, 1 failed, 130/143 for SIGINT/SIGTERM)."""
+    from cdpr_drake.simulation.harness import exit_status
 
-    if outcome["status"] == "interrupted":
-        return EXIT_STATUS[outcome.get("signal", "SIGINT")]
-    return 0 if outcome["status"] == "ok" else 1
+    print(
+        f"{name}: {meta['status']}"
+        + (f" ({meta['failure']})" if meta.get("failure") else "")
+        + f", {summary} -> {path}"
+    )
+    return exit_status(meta)
 
 
-def _interrupted(e: KeyboardInterrupt) -> int:
-    """A Ctrl-C or SIGTERM that came before the simulation loop."""
-    from cdpr_drake.simulation.harness import EXIT_STATUS, interrupt_signal
-
-    print(f"cdpr-drake: interrupted ({interrupt_signal(e)})", file=sys.stderr)
-    return EXIT_STATUS[interrupt_signal(e)]
+def _simulated(meta: dict) -> str:
+    rtf = meta.get("real_time_factor")
+    return f"{meta['sim_time_s']:.2f} s simulated" + (
+        f" at {rtf:.1f}x real time" if rtf else ""
+    )
 
 
 def plant_demo(args) -> int:
@@ -195,17 +198,11 @@ def plant_demo(args) -> int:
     if meshcat is not None and sys.stdin.isatty():
         # The replay is in the live viewer now; keep serving it.
         input(f"Meshcat stays at {meshcat.web_url()}; press Enter to quit. ")
-    if not args.no_plot:
+    if not args.no_plot and (run_dir.path / "signals.npz").exists():
         from analysis.plots import plot_plant_demo
 
         plot_plant_demo(run_dir.path)
-    rtf = meta.get("real_time_factor")
-    print(
-        f"plant-demo: {meta['status']}, {meta['sim_time_s']:.2f} s simulated"
-        + (f" at {rtf:.1f}x real time" if rtf else "")
-        + f" -> {run_dir.path}"
-    )
-    return _exit_status(meta)
+    return _report("plant-demo", meta, _simulated(meta), run_dir.path)
 
 
 def sweep(args) -> int:
@@ -281,20 +278,9 @@ def run_experiment(args) -> int:
         meshcat = make_meshcat()
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}")
-    try:
-        run_dir = run(scenario, out, meshcat=meshcat)
-    except KeyboardInterrupt as e:  # before the simulation loop
-        return _interrupted(e)
+    run_dir = run(scenario, out, meshcat=meshcat)
     meta = run_dir.meta
-    rtf = meta.get("real_time_factor")
-    print(
-        f"{scenario.experiment}: {meta['status']}"
-        + (f" ({meta['failure']})" if meta.get("failure") else "")
-        + f", {meta['sim_time_s']:.2f} s simulated"
-        + (f" at {rtf:.1f}x real time" if rtf else "")
-        + f" -> {run_dir.path}"
-    )
-    return _exit_status(meta)
+    return _report(scenario.experiment, meta, _simulated(meta), run_dir.path)
 
 
 def write_diagram(args) -> int:
@@ -429,20 +415,16 @@ def tracking(args) -> int:
         overrides.append(f"seed={args.seed}")
     scenario = load_tracking_scenario(args.scenario_file or "tracking", overrides)
     out = Path(args.out or "runs/tracking")
-    try:
-        metrics = run_tracking(scenario, out)
-    except KeyboardInterrupt as e:  # before the simulation loop
-        return _interrupted(e)
-    if not args.no_plot:
+    metrics = run_tracking(scenario, out)
+    if not args.no_plot and (out / "laps.json").exists():
         from analysis.tracking_report import plot_laps
 
         plot_laps([out], out / "laps.png")
-    wall = metrics["wall_time_per_lap_s"]
-    print(
-        f"tracking: {metrics['status']}"
-        + (f" ({metrics['failure_reason']})" if metrics["failure_reason"] else "")
-        + f", {metrics['laps_completed']} laps in {metrics['sim_time_s']:.1f} s"
+    wall = metrics.get("wall_time_per_lap_s")
+    summary = (
+        f"{metrics.get('laps_completed', 0)} laps in "
+        f"{metrics.get('sim_time_s', 0.0):.1f} s"
         + (f", {wall:.2f} s wall a lap" if wall else "")
-        + f" -> {out}"
     )
-    return _exit_status(metrics)
+    outcome = {**metrics, "failure": metrics.get("failure_reason")}
+    return _report("tracking", outcome, summary, out)

@@ -1,14 +1,39 @@
-"""What every run shares: interrupts (SIGINT, SIGTERM), the progress bar, the
-advance loop, and the failure checks."""
+"""The one run harness: what `run`, `tracking` and `plant-demo` share.
+
+A run is a `RunSetup` (a Simulator whose context holds the initial state, the
+simulated time to reach, a `RunEnding` monitor, a signal sink and the steps
+to take on the way out), simulated to an `Outcome` by `simulate_to_outcome`:
+
+- "ok": the loop reached the end time, or the monitor ended it (converged,
+  laps completed);
+- "failed": the monitor found a failure (its one-sentence reason), or a
+  block raised (its message, and the traceback in `error`);
+- "interrupted": SIGINT, or SIGTERM within `sigterm_interrupts` (`signal`
+  says which).
+
+On every way out the sink is closed, keeping the signals logged so far, and
+the final writes are made with SIGINT and SIGTERM ignored, so that a second
+Ctrl-C cannot leave a run half written. `run_to_directory` does the same
+into a run directory, from the moment the directory is made: the one place
+that makes a run directory, writes its signals and ends its meta.json.
+"""
 
 import contextlib
+import dataclasses
 import math
 import signal
 import sys
 import threading
 import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
+from pydrake.systems.framework import EventStatus
+
+from cdpr_drake.simulation.run_dir import RunDirectory
+from cdpr_drake.simulation.signals import SignalSink
 
 
 class Terminated(KeyboardInterrupt):
@@ -97,22 +122,29 @@ class Progress:
             self.stream.flush()
 
 
-def advance(simulator, t_final: float, label: str = "simulating", chunks: int = 100):
-    """AdvanceTo(t_final) in chunks, showing progress on a terminal. Returns
-    the wall time of the simulation loop."""
+def advance(
+    simulator,
+    t_final: float,
+    label: str = "simulating",
+    slices: int = 100,
+    sink: SignalSink | None = None,
+) -> None:
+    """AdvanceTo(t_final) in `slices` equal slices of simulated time, showing
+    progress on a terminal and telling `sink` after each slice. The slices'
+    ends are times the integrator stops at, so a run keeps its count."""
     bar = Progress(t_final, label)
     t0 = simulator.get_context().get_time()
-    start = time.perf_counter()
     try:
-        for k in range(1, chunks + 1):
-            t = t0 + (t_final - t0) * k / chunks
+        for k in range(1, slices + 1):
+            t = t0 + (t_final - t0) * k / slices
             status = simulator.AdvanceTo(t)
             bar.update(simulator.get_context().get_time())
+            if sink is not None:
+                sink.advanced(simulator.get_context())
             if status.reason() == status.ReturnReason.kReachedTerminationCondition:
                 break  # a monitor ended the run (e.g. converged)
     finally:
         bar.close()
-    return time.perf_counter() - start
 
 
 class FailureChecks:
@@ -155,3 +187,222 @@ class FailureChecks:
                 f"{self.lost_timeout:g} s (since t = {self.lost_since:.2f} s)"
             )
         return None
+
+
+class RunEnding:
+    """The base of the Simulator monitors that end a run before its end
+    time: failed (`fail`, whose reason is kept in `failure`) or done
+    (`done`: converged, laps completed). A monitor is called after every
+    integrator step; this one calls `check(root_context, t)` once every
+    `period` s of simulated time (a control period) and does nothing in
+    between."""
+
+    def __init__(self, diagram, period: float):
+        self.diagram = diagram
+        self.period = period
+        self.next_check = 0.0
+        self.failure = None
+
+    def __call__(self, root_context):
+        t = root_context.get_time()
+        if t < self.next_check:
+            return EventStatus.DidNothing()
+        self.next_check = t + self.period
+        return self.check(root_context, t)
+
+    def check(self, root_context, t: float):
+        """Returns the EventStatus of this check (a subclass's checks)."""
+        return EventStatus.DidNothing()
+
+    def fail(self, message: str):
+        """Ends the run as failed, with `message` as meta.json's reason."""
+        self.failure = message
+        return EventStatus.Failed(self.diagram, message)
+
+    def done(self, reason: str):
+        """Ends the run as ok before its end time."""
+        return EventStatus.ReachedTermination(self.diagram, reason)
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split()) or type(e).__name__
+
+
+@dataclasses.dataclass
+class Outcome:
+    """How a run ended: the fields meta.json gets (`to_dict`)."""
+
+    # "ok", "failed" or "interrupted".
+    status: str = "ok"
+    # One sentence saying why a run failed or was interrupted; None if ok.
+    failure: str | None = None
+    sim_time_s: float = 0.0
+    # Of the simulation loop alone (Simulator.Initialize excluded).
+    wall_time_s: float = 0.0
+    # CPU time too: on a shared machine the wall time measures the load.
+    cpu_time_s: float = 0.0
+    num_derivative_evaluations: int = 0
+    # "SIGINT" or "SIGTERM" for an interrupted run.
+    signal: str | None = None
+    # The traceback of an exception that was not a monitor's failure.
+    error: str | None = None
+    # The run's own fields (convergence, laps, the camera video, ...).
+    fields: dict = dataclasses.field(default_factory=dict)
+
+    @property
+    def real_time_factor(self) -> float | None:
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else None
+
+    @property
+    def exit_status(self) -> int:
+        return exit_status(self.to_dict())
+
+    def set_interrupted(self, e: KeyboardInterrupt, before_loop: bool = False) -> None:
+        """Records an interrupt (Ctrl-C, or SIGTERM raised as Terminated)."""
+        self.status, self.signal = "interrupted", interrupt_signal(e)
+        self.failure = interrupt_reason(self.signal)
+        if before_loop:
+            self.failure += ", before the simulation loop"
+
+    def set_failed(self, e: Exception, monitor: RunEnding | None = None) -> None:
+        """Records the exception that ended the loop; call it in the except
+        block. A monitor's failure is its reason; any other exception gives
+        its message and keeps its traceback in `error`."""
+        self.status = "failed"
+        if monitor is not None and monitor.failure is not None:
+            self.failure = monitor.failure
+        else:
+            self.failure = _one_line(e)
+            self.error = traceback.format_exc()
+
+    def to_dict(self) -> dict:
+        d = {
+            "status": self.status,
+            "failure": self.failure,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": self.real_time_factor,
+            "cpu_time_s": self.cpu_time_s,
+            "num_derivative_evaluations": self.num_derivative_evaluations,
+        }
+        if self.signal is not None:
+            d["signal"] = self.signal
+        if self.error is not None:
+            d["error"] = self.error
+        return {**d, **self.fields}
+
+
+def exit_status(outcome: dict) -> int:
+    """The exit status of a run from its meta.json (or any dict with its
+    "status" and "signal"): 0 ok, 1 failed, 130/143 for SIGINT/SIGTERM."""
+    if outcome["status"] == "interrupted":
+        return EXIT_STATUS[outcome.get("signal") or "SIGINT"]
+    return 0 if outcome["status"] == "ok" else 1
+
+
+@dataclasses.dataclass
+class RunSetup:
+    """What `simulate_to_outcome` simulates."""
+
+    # A Simulator of the run's diagram, configured, its context holding the
+    # initial state (not yet initialised).
+    simulator: object
+    # The simulated time to reach, unless the monitor ends the run first.
+    duration_s: float
+    # The progress bar's label.
+    label: str = "simulating"
+    # The run-ending monitor, set on the simulator; None for none.
+    monitor: RunEnding | None = None
+    # Where the signals go (signals.SignalSink).
+    sink: SignalSink = dataclasses.field(default_factory=SignalSink)
+    # AdvanceTo in this many equal slices (see `advance`).
+    slices: int = 100
+    # Steps of the way out, in order, after the sink is closed, with signals
+    # ignored: each is called with the Outcome and returns a dict of fields
+    # to add to it (or None).
+    on_exit: list[Callable[[Outcome], dict | None]] = dataclasses.field(
+        default_factory=list
+    )
+
+
+def simulate_to_outcome(
+    setup: RunSetup, run_dir: RunDirectory | None = None
+) -> tuple[Outcome, dict | None]:
+    """Initialises the setup's Simulator and advances it to its duration
+    (or until its monitor ends the run), then, on every way out and with
+    SIGINT and SIGTERM ignored: closes the sink, writes the signals it
+    returns to run_dir's signals.npz, takes the on_exit steps and ends
+    run_dir's meta.json with the outcome. Returns (Outcome, the sink's
+    signals or None).
+
+    An interrupt is caught as a KeyboardInterrupt: Ctrl-C, or SIGTERM if the
+    caller is within `sigterm_interrupts`."""
+    simulator = setup.simulator
+    if setup.monitor is not None:
+        simulator.set_monitor(setup.monitor)
+    outcome = Outcome()
+    loop_start = cpu_start = None
+    try:
+        simulator.Initialize()
+        loop_start, cpu_start = time.perf_counter(), time.process_time()
+        advance(simulator, setup.duration_s, setup.label, setup.slices, setup.sink)
+    except KeyboardInterrupt as e:
+        outcome.set_interrupted(e)
+    except Exception as e:  # a failed run keeps its signals, whatever failed
+        outcome.set_failed(e, setup.monitor)
+    if loop_start is not None:
+        outcome.wall_time_s = time.perf_counter() - loop_start
+        outcome.cpu_time_s = time.process_time() - cpu_start
+    root = simulator.get_context()
+    outcome.sim_time_s = root.get_time()
+    outcome.num_derivative_evaluations = (
+        simulator.get_integrator().get_num_derivative_evaluations()
+    )
+    with signals_ignored():
+        signals = setup.sink.close(root)
+        if run_dir is not None and signals is not None:
+            run_dir.write_signals(signals)
+        for step in setup.on_exit:
+            outcome.fields.update(step(outcome) or {})
+        if run_dir is not None:
+            _finish(run_dir, outcome)
+    return outcome, signals
+
+
+def _finish(run_dir: RunDirectory, outcome: Outcome) -> None:
+    fields = outcome.to_dict()
+    run_dir.finish(fields.pop("status"), fields.pop("failure"), **fields)
+
+
+def run_to_directory(
+    out,
+    experiment: str,
+    config: dict,
+    seed: int,
+    prepare: Callable[[RunDirectory], RunSetup],
+) -> RunDirectory:
+    """Makes the run directory `out` (meta.json says "running" from then
+    on), then `prepare(run_dir)` builds the run (it may add to run_dir.meta)
+    and `simulate_to_outcome` simulates it into the directory; SIGTERM is
+    raised as an interrupt all along. Returns the RunDirectory, whose meta
+    holds the outcome.
+
+    Before the simulation loop, an interrupt ends the run "interrupted" (no
+    signals) and any other exception ends it "failed" and is raised again,
+    so that bad input found late still exits 2 with its one line."""
+    run_dir = RunDirectory(Path(out), experiment, config, seed)
+    with sigterm_interrupts():
+        try:
+            setup = prepare(run_dir)
+        except KeyboardInterrupt as e:
+            with signals_ignored():
+                outcome = Outcome()
+                outcome.set_interrupted(e, before_loop=True)
+                _finish(run_dir, outcome)
+            return run_dir
+        except BaseException as e:
+            with signals_ignored():
+                run_dir.finish("failed", _one_line(e), error=traceback.format_exc())
+            raise
+        simulate_to_outcome(setup, run_dir)
+    return run_dir

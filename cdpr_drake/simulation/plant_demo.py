@@ -1,13 +1,10 @@
 """The plant demo run: simulate the scripted profile and write its run
-directory."""
+directory, through the run harness."""
 
 import dataclasses
+from pathlib import Path
 
-import numpy as np
-from pydrake.systems.analysis import (
-    ApplySimulatorConfig,
-    Simulator,
-)
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from cdpr_drake.assembly.plant_demo import (
     LengthProfile,
@@ -17,18 +14,11 @@ from cdpr_drake.assembly.plant_demo import (
     make_plant_demo_diagram,
     make_plant_only_diagram,
 )
-from cdpr_drake.model.kinematics import (
-    GRAVITY_W,
-)
+from cdpr_drake.model.kinematics import GRAVITY_W
 from cdpr_drake.model.robot import Robot, load_robot
-from cdpr_drake.simulation.harness import (
-    advance,
-    interrupt_reason,
-    interrupt_signal,
-    signals_ignored,
-    sigterm_interrupts,
-)
+from cdpr_drake.simulation.harness import RunSetup, run_to_directory
 from cdpr_drake.simulation.run_dir import RunDirectory
+from cdpr_drake.simulation.signals import LoggedSignals
 from cdpr_drake.systems.visualizer import (
     make_meshcat,
     start_recording,
@@ -52,28 +42,13 @@ def simulate_plant_only(
     return simulator, plant
 
 
-def state_signals(t, x) -> dict:
-    """signals.npz fields from logged plant states x (N × 13)."""
-    q = x[:, 0:4] / np.linalg.norm(x[:, 0:4], axis=1, keepdims=True)
-    return {
-        "t": t,
-        "p_WP": x[:, 4:7],
-        "quat_WP": q,
-        "w_WP": x[:, 7:10],
-        "v_WP": x[:, 10:13],
-    }
-
-
-def run(config: PlantDemoConfig, out, meshcat=None) -> RunDirectory:
-    """Builds, simulates and logs the plant demo into the run directory out.
-    A given `meshcat` shows the run live, at real time; config.record writes
-    out/recording.html (in a Meshcat of its own if none is given)."""
-    robot = load_robot(config.robot)
-    run_dir = RunDirectory(
-        out, "plant-demo", dataclasses.asdict(config), seed=config.seed
-    )
-    run_dir.meta.update(robot=robot.to_meta(), gravity=GRAVITY_W.tolist())
-    run_dir.write_meta()
+def setup_plant_demo(
+    robot: Robot, config: PlantDemoConfig, meshcat=None, out_dir=None
+) -> RunSetup:
+    """Builds the plant demo's diagram and its Simulator at the initial
+    pose, for the run harness. A given `meshcat` shows the run live, at
+    real time; config.record writes out_dir/recording.html (in a Meshcat of
+    its own if none is given)."""
     live = meshcat is not None
     if config.record and meshcat is None:
         meshcat = make_meshcat()
@@ -82,50 +57,41 @@ def run(config: PlantDemoConfig, out, meshcat=None) -> RunDirectory:
     ApplySimulatorConfig(default_simulator_config(), simulator)
     if live:
         simulator.set_target_realtime_rate(1.0)
+    on_exit = []
     if config.record:
         start_recording(meshcat, live=live)
+        if out_dir is not None:
+            path = Path(out_dir) / "recording.html"
+
+            def finish_recording(outcome):
+                write_recording(meshcat, path)
+
+            on_exit.append(finish_recording)
     context = simulator.get_mutable_context()
     h["plant"].set_state(
         h["plant"].GetMyMutableContextFromRoot(context), initial_pose()
     )
-    status, failure, wall, extra = "ok", None, 0.0, {}
-    # As `run`: SIGTERM is handled as Ctrl-C while the run lasts, meta says
-    # which signal, and the final writes ignore both.
-    try:
-        with sigterm_interrupts():
-            simulator.Initialize()
-            wall = advance(simulator, config.duration_s, "plant-demo")
-    except KeyboardInterrupt as e:
-        status, extra["signal"] = "interrupted", interrupt_signal(e)
-        failure = interrupt_reason(extra["signal"])
-    except RuntimeError as e:
-        status, failure = "failed", " ".join(str(e).split())
-    finally:
-        with signals_ignored():
-            signals = logged_signals(h["loggers"], context)
-            run_dir.write_signals(signals)
-            if config.record:
-                write_recording(meshcat, run_dir.path / "recording.html")
-            sim_time = context.get_time()
-            run_dir.finish(
-                status,
-                failure,
-                sim_time_s=sim_time,
-                wall_time_s=wall,
-                real_time_factor=sim_time / wall if wall > 0 else None,
-                num_derivative_evaluations=(
-                    simulator.get_integrator().get_num_derivative_evaluations()
-                ),
-                **extra,
-            )
-    return run_dir
+    return RunSetup(
+        simulator,
+        config.duration_s,
+        "plant-demo",
+        sink=LoggedSignals(h["loggers"]),
+        on_exit=on_exit,
+    )
 
 
-def logged_signals(loggers: dict, root_context) -> dict:
-    logs = {k: v.FindLog(root_context) for k, v in loggers.items()}
-    state = logs.pop("state")
-    signals = state_signals(state.sample_times(), state.data().T)
-    n = len(signals["t"])
-    for name, log in logs.items():
-        signals[name] = log.data().T[:n]
-    return signals
+def run(config: PlantDemoConfig, out, meshcat=None) -> RunDirectory:
+    """Builds, simulates and logs the plant demo into the run directory out
+    (harness.run_to_directory). A given `meshcat` shows the run live, at
+    real time; config.record writes out/recording.html (in a Meshcat of its
+    own if none is given)."""
+    robot = load_robot(config.robot)
+
+    def prepare(run_dir: RunDirectory) -> RunSetup:
+        run_dir.meta.update(robot=robot.to_meta(), gravity=GRAVITY_W.tolist())
+        run_dir.write_meta()
+        return setup_plant_demo(robot, config, meshcat, out_dir=run_dir.path)
+
+    return run_to_directory(
+        out, "plant-demo", dataclasses.asdict(config), config.seed, prepare
+    )

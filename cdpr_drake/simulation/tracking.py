@@ -23,8 +23,6 @@ DIR/metrics.json and DIR/meta.json.
 """
 
 import math
-import time
-import traceback
 from pathlib import Path
 
 import numpy as np
@@ -39,13 +37,14 @@ from cdpr_drake.model.scenario import make_models
 from cdpr_drake.model.tracking import LapCounter, TrackingScenario
 from cdpr_drake.simulation.harness import (
     FailureChecks,
-    advance,
-    interrupt_reason,
-    interrupt_signal,
-    signals_ignored,
-    sigterm_interrupts,
+    Outcome,
+    RunEnding,
+    RunSetup,
+    run_to_directory,
+    simulate_to_outcome,
 )
 from cdpr_drake.simulation.run_dir import RunDirectory
+from cdpr_drake.simulation.signals import StreamedSignals
 
 
 def _rotation_angle(R) -> float:
@@ -116,18 +115,17 @@ class _LapStatistics:
         }
 
 
-class _TrackingEnding:
+class _TrackingEnding(RunEnding):
     """The Simulator monitor of a tracking run: lap statistics, lap counting
     and the failures (target out of view, Π > 0 lost too long, a tension
     over the limit, a non-finite or runaway platform). Checks once per
     control period; Π every stability_check_period_s."""
 
     def __init__(self, scenario: TrackingScenario, h: TrackingHandles, diagram, on_lap):
-        self.s, self.h, self.diagram, self.on_lap = scenario, h, diagram, on_lap
-        self.next_check = 0.0
+        super().__init__(diagram, scenario.control_period)
+        self.s, self.h, self.on_lap = scenario, h, on_lap
         self.next_stability = 0.0
         self.unstable_since = None
-        self.failure = None
         self.reached_laps = False
         self.counter = LapCounter(scenario.track.start_phase)
         self.laps: list[dict] = []
@@ -145,11 +143,7 @@ class _TrackingEnding:
     def _context(self, system, root):
         return system.GetMyContextFromRoot(root)
 
-    def __call__(self, root):
-        t = root.get_time()
-        if t < self.next_check:
-            return EventStatus.DidNothing()
-        self.next_check = t + self.s.control_period
+    def check(self, root, t):
         h = self.h
         pc = self._context(h.plant, root)
         x = pc.get_continuous_state_vector().CopyToVector()
@@ -165,7 +159,7 @@ class _TrackingEnding:
         visible = h.feature_extraction.visible_output.Eval(fc)[0] > 0.5
         failure = self.checks.check(t, x, tau, visible)
         if failure:
-            return self._fail(failure)
+            return self.fail(failure)
         # Statistics of this sample.
         X_WP = h.plant.X_WP_output.Eval(pc)
         X_hat = h.estimator.X_WP_hat_output.Eval(self._context(h.estimator, root))
@@ -196,7 +190,7 @@ class _TrackingEnding:
                 if self.unstable_since is None:
                     self.unstable_since = t
                 if t - self.unstable_since > self.s.stability_lost_timeout_s:
-                    return self._fail(
+                    return self.fail(
                         f"stability lost: Π > 0 (eq. 10) lost for more than "
                         f"{self.s.stability_lost_timeout_s:g} s (since t = "
                         f"{self.unstable_since:.2f} s, "
@@ -213,12 +207,8 @@ class _TrackingEnding:
             self.on_lap(self.laps)
             if self.s.laps is not None and self.counter.laps >= self.s.laps:
                 self.reached_laps = True
-                return EventStatus.ReachedTermination(self.diagram, "laps completed")
+                return self.done("laps completed")
         return EventStatus.DidNothing()
-
-    def _fail(self, message):
-        self.failure = message
-        return EventStatus.Failed(self.diagram, message)
 
     def finish(self, t: float) -> None:
         """Counts a lap completed after the last check (the run's end)."""
@@ -254,10 +244,14 @@ def slack_accumulation(laps: list[dict]) -> dict:
     }
 
 
-def simulate_tracking(scenario: TrackingScenario, out=None, models=None, label=None):
-    """Builds and simulates a tracking scenario. With `out`, the signals are
-    streamed to out/signals and the laps written to out/laps.json as they
-    complete. Returns (metrics dict, TrackingHandles)."""
+def setup_tracking(
+    scenario: TrackingScenario, out=None, models=None, label=None
+) -> tuple[RunSetup, TrackingHandles, dict]:
+    """Builds a tracking scenario's diagram and its Simulator at the settled
+    initial state, for the run harness. With `out`, the signals are streamed
+    to out/signals and the laps written to out/laps.json as they complete.
+    Returns (RunSetup, TrackingHandles, metrics): the metrics dict is filled
+    on the way out of the run (see `simulate_tracking`)."""
     scenario = scenario.resolved()
     out = Path(out) if out is not None else None
     signals_dir = out / "signals" if out is not None else None
@@ -274,89 +268,102 @@ def simulate_tracking(scenario: TrackingScenario, out=None, models=None, label=N
 
     ending = _TrackingEnding(scenario, h, diagram, on_lap)
     on_lap([])  # laps.json exists from the start
-    simulator.set_monitor(ending)
-    status, failure, extra = "ok", None, {}
-    start, cpu_start = time.perf_counter(), time.process_time()
-    try:
-        simulator.Initialize()
-        advance(simulator, scenario.duration_s, label or "tracking", chunks=1000)
-    except KeyboardInterrupt as e:
-        status, extra["signal"] = "interrupted", interrupt_signal(e)
-        failure = interrupt_reason(extra["signal"])
-    except Exception as e:  # a failed run keeps its laps and chunks
-        status = "failed"
-        failure = ending.failure or " ".join(str(e).split()) or type(e).__name__
-        if ending.failure is None:
-            extra["error"] = traceback.format_exc()
-    wall = time.perf_counter() - start
-    # CPU time too: on a shared machine the wall time measures the load.
-    cpu = time.process_time() - cpu_start
-    t_end = root.get_time()
-    with signals_ignored():
-        if h.logger is not None:
-            h.logger.flush()
-        if status == "ok":
+    metrics = {}
+
+    def finish_laps(outcome: Outcome) -> dict:
+        t_end = outcome.sim_time_s
+        if outcome.status == "ok":
             ending.finish(t_end)
         laps = list(ending.laps)
         partial = ending.partial_lap(t_end)
         if partial is not None:
             laps.append(partial)
-        if out is not None:
-            write_json(out / "laps.json", {"laps": laps})
+        on_lap(laps)
+        fields = _tracking_fields(scenario, h, ending, outcome)
+        metrics.update(
+            {k: v for k, v in outcome.to_dict().items() if k != "failure"}, **fields
+        )
+        return fields
+
+    setup = RunSetup(
+        simulator,
+        scenario.duration_s,
+        label or "tracking",
+        monitor=ending,
+        sink=StreamedSignals(h.logger),
+        slices=1000,
+        on_exit=[finish_laps],
+    )
+    return setup, h, metrics
+
+
+def _tracking_fields(scenario, h, ending, outcome: Outcome) -> dict:
     completed = ending.counter.laps
-    metrics = {
-        "status": status,
-        "failure_reason": failure,
+    wall, cpu, t_end = outcome.wall_time_s, outcome.cpu_time_s, outcome.sim_time_s
+    period = h.track.lap_period
+    return {
+        "failure_reason": outcome.failure,
         "laps_completed": completed,
-        "failure_lap": completed + 1 if status == "failed" else None,
+        "failure_lap": completed + 1 if outcome.status == "failed" else None,
         "laps_requested": scenario.laps,
         "tca_enabled": scenario.tca.enabled,
         "fixed_tag": scenario.fixed_tag.enabled,
-        "lap_period_s": h.track.lap_period,
+        "lap_period_s": period,
         "track_perimeter_m": h.track.perimeter,
-        "sim_time_s": t_end,
-        "wall_time_s": wall,
-        "real_time_factor": t_end / wall if wall > 0 else None,
-        "wall_time_per_lap_s": (
-            wall * h.track.lap_period / t_end if t_end > 0 else None
-        ),
+        "wall_time_per_lap_s": wall * period / t_end if t_end > 0 else None,
         "extrapolated_wall_time_700_laps_min": (
-            700 * wall * h.track.lap_period / t_end / 60 if t_end > 0 else None
+            700 * wall * period / t_end / 60 if t_end > 0 else None
         ),
         "pose_error_mean_m": ending.pose_error_sum / max(ending.samples, 1),
-        "cpu_time_s": cpu,
-        "cpu_time_per_lap_s": cpu * h.track.lap_period / t_end if t_end > 0 else None,
+        "cpu_time_per_lap_s": cpu * period / t_end if t_end > 0 else None,
         "chunks_written": h.logger.num_chunks if h.logger is not None else 0,
         **slack_accumulation(ending.laps),
-        **extra,
     }
+
+
+def simulate_tracking(scenario: TrackingScenario, out=None, models=None, label=None):
+    """Builds and simulates a tracking scenario. With `out`, the signals are
+    streamed to out/signals and the laps written to out/laps.json as they
+    complete. Returns (metrics dict, TrackingHandles): the metrics are
+    harness.Outcome's fields ("failure" named "failure_reason") and the
+    laps'."""
+    setup, h, metrics = setup_tracking(scenario, out, models, label)
+    simulate_to_outcome(setup)
     return metrics, h
 
 
 def run_tracking(scenario: TrackingScenario, out) -> dict:
     """Simulates a tracking scenario into the run directory `out`:
     meta.json (status, as closed_loop.run), signals/chunk_*.npz, laps.json
-    and metrics.json. Returns the metrics."""
+    and metrics.json. Returns the metrics (`simulate_tracking`); for a run
+    interrupted before its loop, only status, failure_reason, signal and
+    sim_time_s."""
     scenario = scenario.resolved()
     scenario.validate()
     models = make_models(scenario)
-    run_dir = RunDirectory(out, "tracking", scenario.to_dict(), scenario.seed)
-    with sigterm_interrupts():
-        try:
-            run_dir.meta.update(**models.to_meta(), gravity=GRAVITY_W.tolist())
-            run_dir.write_meta()
-            metrics, _ = simulate_tracking(scenario, out=run_dir.path, models=models)
-        except BaseException as e:
-            with signals_ignored():
-                interrupted = isinstance(e, KeyboardInterrupt)
-                run_dir.finish(
-                    "interrupted" if interrupted else "failed",
-                    " ".join(str(e).split()) or type(e).__name__,
-                    **({} if interrupted else {"error": traceback.format_exc()}),
-                )
-            raise
-    with signals_ignored():
-        write_json(run_dir.path / "metrics.json", metrics)
-        fields = {k: v for k, v in metrics.items() if k not in ("status",)}
-        run_dir.finish(metrics["status"], metrics["failure_reason"], **fields)
+    metrics = {}
+
+    def prepare(run_dir: RunDirectory) -> RunSetup:
+        run_dir.meta.update(**models.to_meta(), gravity=GRAVITY_W.tolist())
+        run_dir.write_meta()
+        setup, _, filled = setup_tracking(scenario, out=run_dir.path, models=models)
+
+        def write_metrics(outcome):
+            metrics.update(filled)
+            write_json(run_dir.path / "metrics.json", metrics)
+
+        setup.on_exit.append(write_metrics)
+        return setup
+
+    run_dir = run_to_directory(
+        out, "tracking", scenario.to_dict(), scenario.seed, prepare
+    )
+    if not metrics:  # interrupted before the simulation loop
+        meta = run_dir.meta
+        metrics.update(
+            status=meta["status"],
+            failure_reason=meta["failure"],
+            signal=meta.get("signal"),
+            sim_time_s=meta["sim_time_s"],
+        )
     return metrics

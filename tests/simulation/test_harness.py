@@ -1,0 +1,272 @@
+"""The run harness on a diagram of its own (an integrator of a constant):
+every way out of the loop (ok, done early, a monitor's failure, an exception
+from a block, SIGINT, SIGTERM) gives its Outcome, closes the sink once with
+the signals ignored, takes the steps of the way out in order, and, into a
+run directory, ends meta.json with the outcome."""
+
+import json
+import os
+import signal
+import threading
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, Integrator
+
+from cdpr_drake.simulation.harness import (
+    EXIT_STATUS,
+    Outcome,
+    RunEnding,
+    RunSetup,
+    Terminated,
+    exit_status,
+    run_to_directory,
+    sigterm_interrupts,
+    simulate_to_outcome,
+)
+from cdpr_drake.simulation.run_dir import read_run
+from cdpr_drake.simulation.signals import SignalSink
+
+
+class RaiseAt(LeafSystem):
+    """A block that raises ValueError in a publish event at `t_raise`."""
+
+    def __init__(self, t_raise):
+        super().__init__()
+        self.t_raise = t_raise
+        self.DeclarePeriodicPublishEvent(0.1, 0.0, self._publish)
+
+    def _publish(self, context):
+        if context.get_time() >= self.t_raise - 1e-12:
+            raise ValueError("the block gave up\n  at this time")
+        return EventStatus.Succeeded()
+
+
+def _diagram(t_raise=None):
+    """x' = 1 from x = 0; returns (diagram, integrator)."""
+    b = DiagramBuilder()
+    one = b.AddSystem(ConstantVectorSource([1.0]))
+    integrator = b.AddSystem(Integrator(1))
+    b.Connect(one.get_output_port(), integrator.get_input_port())
+    if t_raise is not None:
+        b.AddSystem(RaiseAt(t_raise))
+    return b.Build(), integrator
+
+
+class Recorder(SignalSink):
+    """Keeps x after every slice; `close` returns them and notes the
+    handlers of SIGINT and SIGTERM at that moment. `interrupt_at` slice k
+    raises what `interrupt` says."""
+
+    def __init__(self, integrator, interrupt_at=None, interrupt=None):
+        self.integrator = integrator
+        self.interrupt_at, self.interrupt = interrupt_at, interrupt
+        self.x, self.closed, self.handlers = [], 0, None
+
+    def advanced(self, root_context):
+        c = self.integrator.GetMyContextFromRoot(root_context)
+        self.x.append(c.get_continuous_state_vector()[0])
+        if len(self.x) == self.interrupt_at:
+            self.interrupt()
+
+    def close(self, root_context):
+        self.closed += 1
+        self.handlers = (
+            signal.getsignal(signal.SIGINT),
+            signal.getsignal(signal.SIGTERM),
+        )
+        return {"t": np.arange(len(self.x)), "x": np.array(self.x)}
+
+
+class Threshold(RunEnding):
+    """Ends the run when x passes `x_end`: failed, or done if `done_ok`."""
+
+    def __init__(self, diagram, integrator, x_end, done_ok=False):
+        super().__init__(diagram, period=0.05)
+        self.integrator, self.x_end, self.done_ok = integrator, x_end, done_ok
+        self.checks = []
+
+    def check(self, root_context, t):
+        self.checks.append(t)
+        c = self.integrator.GetMyContextFromRoot(root_context)
+        if c.get_continuous_state_vector()[0] > self.x_end:
+            if self.done_ok:
+                return self.done("far enough")
+            return self.fail(f"x passed {self.x_end:g} at t = {t:.2f} s")
+        return EventStatus.DidNothing()
+
+
+def _setup(duration=1.0, monitor=None, t_raise=None, **sink):
+    diagram, integrator = _diagram(t_raise)
+    if callable(monitor):
+        monitor = monitor(diagram, integrator)
+    simulator = Simulator(diagram)
+    # Fixed steps of 0.01 s: the monitor sees known times.
+    ApplySimulatorConfig(
+        SimulatorConfig(integration_scheme="runge_kutta2", max_step_size=0.01),
+        simulator,
+    )
+    return RunSetup(
+        simulator,
+        duration,
+        "test",
+        monitor=monitor,
+        sink=Recorder(integrator, **sink),
+        slices=10,
+    )
+
+
+def test_an_ok_run_closes_its_sink_once_with_signals_ignored():
+    steps = []
+    setup = _setup()
+    setup.on_exit = [
+        lambda o: steps.append(("first", o.status)) or {"a": 1},
+        lambda o: steps.append(("second", o.fields["a"])),
+    ]
+    outcome, signals = simulate_to_outcome(setup)
+    assert outcome.status == "ok" and outcome.failure is None
+    assert outcome.sim_time_s == pytest.approx(1.0)
+    assert outcome.num_derivative_evaluations > 0
+    assert outcome.wall_time_s > 0 and outcome.real_time_factor > 0
+    assert outcome.signal is None and outcome.error is None
+    assert outcome.exit_status == 0
+    sink = setup.sink
+    assert sink.closed == 1
+    np.testing.assert_allclose(signals["x"], np.arange(1, 11) / 10)
+    if threading.current_thread() is threading.main_thread():
+        assert sink.handlers == (signal.SIG_IGN, signal.SIG_IGN)
+    assert steps == [("first", "ok"), ("second", 1)]
+    d = outcome.to_dict()
+    assert d["a"] == 1 and "signal" not in d and "error" not in d
+    assert list(d)[:7] == [
+        "status",
+        "failure",
+        "sim_time_s",
+        "wall_time_s",
+        "real_time_factor",
+        "cpu_time_s",
+        "num_derivative_evaluations",
+    ]
+
+
+def test_a_monitor_checks_once_a_period_and_fails_with_its_reason():
+    setup = _setup(monitor=lambda d, i: Threshold(d, i, 0.42))
+    outcome, signals = simulate_to_outcome(setup)
+    assert outcome.status == "failed"
+    checks = np.array(setup.monitor.checks)
+    # At the first check past x = 0.42, one period (0.05 s) at most later.
+    assert outcome.sim_time_s == checks[-1]
+    assert 0.42 < checks[-1] <= 0.47 + 1e-9 and checks[-2] <= 0.42
+    assert outcome.failure == f"x passed 0.42 at t = {checks[-1]:.2f} s"
+    assert outcome.error is None  # a monitor's failure is no crash
+    assert outcome.exit_status == 1
+    assert np.all(np.diff(checks) >= 0.05 - 1e-12)
+    assert setup.sink.closed == 1 and len(signals["x"]) == 4  # slices kept
+
+
+def test_a_monitor_may_end_a_run_early_and_ok():
+    setup = _setup(monitor=lambda d, i: Threshold(d, i, 0.42, done_ok=True))
+    outcome, _ = simulate_to_outcome(setup)
+    assert outcome.status == "ok" and outcome.failure is None
+    assert outcome.sim_time_s == setup.monitor.checks[-1]
+    assert 0.42 < outcome.sim_time_s < 1.0
+
+
+def test_an_exception_from_a_block_fails_with_its_message_and_traceback():
+    setup = _setup(t_raise=0.3)
+    outcome, signals = simulate_to_outcome(setup)
+    assert outcome.status == "failed"
+    assert outcome.failure == "the block gave up at this time"  # one line
+    assert "Traceback" in outcome.error and "ValueError" in outcome.error
+    assert outcome.sim_time_s == pytest.approx(0.3, abs=1e-9)
+    # The slices up to 0.3 s; the event at 0.3 s raised in the next one.
+    assert len(signals["x"]) == 3 and setup.sink.closed == 1
+
+
+@pytest.mark.parametrize(
+    "raised, name", [(KeyboardInterrupt(), "SIGINT"), (Terminated(), "SIGTERM")]
+)
+def test_an_interrupt_keeps_the_signals_so_far(raised, name):
+    def interrupt():
+        raise raised
+
+    setup = _setup(interrupt_at=3, interrupt=interrupt)
+    outcome, signals = simulate_to_outcome(setup)
+    assert outcome.status == "interrupted" and outcome.signal == name
+    assert name in outcome.failure
+    assert outcome.exit_status == EXIT_STATUS[name]
+    assert outcome.sim_time_s == pytest.approx(0.3)
+    assert len(signals["x"]) == 3 and setup.sink.closed == 1
+
+
+def test_a_real_sigterm_is_an_interrupt_within_sigterm_interrupts():
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals need the main thread")
+    setup = _setup(
+        interrupt_at=2, interrupt=lambda: os.kill(os.getpid(), signal.SIGTERM)
+    )
+    previous = signal.getsignal(signal.SIGTERM)
+    with sigterm_interrupts():
+        outcome, _ = simulate_to_outcome(setup)
+    assert signal.getsignal(signal.SIGTERM) == previous
+    assert outcome.status == "interrupted" and outcome.signal == "SIGTERM"
+    assert outcome.failure == "terminated by SIGTERM"
+
+
+def test_run_to_directory_writes_the_signals_and_ends_meta(tmp_path):
+    seen = {}
+
+    def prepare(run_dir):
+        seen["meta"] = json.loads((run_dir.path / "meta.json").read_text())
+        run_dir.meta["extra"] = "from prepare"
+        return _setup()
+
+    run_dir = run_to_directory(tmp_path / "run", "test", {"k": 1}, 7, prepare)
+    assert seen["meta"]["status"] == "running"
+    meta, signals = read_run(run_dir.path)
+    assert meta == run_dir.meta
+    assert meta["status"] == "ok" and meta["failure"] is None
+    assert meta["experiment"] == "test" and meta["seed"] == 7
+    assert meta["scenario"] == {"k": 1} and meta["extra"] == "from prepare"
+    assert meta["sim_time_s"] == pytest.approx(1.0)
+    assert len(signals["x"]) == 10
+    assert exit_status(meta) == 0
+
+
+@pytest.mark.parametrize(
+    "raised, name", [(KeyboardInterrupt(), "SIGINT"), (Terminated(), "SIGTERM")]
+)
+def test_an_interrupt_before_the_loop_ends_the_run_interrupted(tmp_path, raised, name):
+    def prepare(run_dir):
+        raise raised
+
+    run_dir = run_to_directory(tmp_path, "test", {}, 0, prepare)
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    assert meta == run_dir.meta
+    assert meta["status"] == "interrupted" and meta["signal"] == name
+    assert meta["failure"].endswith(", before the simulation loop")
+    assert name in meta["failure"] and meta["sim_time_s"] == 0.0
+    assert exit_status(meta) == EXIT_STATUS[name]
+    assert not (tmp_path / "signals.npz").exists()
+
+
+def test_an_exception_before_the_loop_ends_the_run_failed_and_is_raised(tmp_path):
+    def prepare(run_dir):
+        raise ValueError("cannot build")
+
+    with pytest.raises(ValueError, match="cannot build"):
+        run_to_directory(tmp_path, "test", {}, 0, prepare)
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    assert meta["status"] == "failed" and meta["failure"] == "cannot build"
+    assert "Traceback" in meta["error"]
+
+
+def test_exit_status():
+    assert exit_status({"status": "ok"}) == 0
+    assert exit_status({"status": "failed"}) == 1
+    assert exit_status({"status": "interrupted", "signal": "SIGTERM"}) == 143
+    assert exit_status({"status": "interrupted", "signal": "SIGINT"}) == 130
+    assert exit_status({"status": "interrupted"}) == 130
+    assert Outcome().real_time_factor is None  # nothing simulated
