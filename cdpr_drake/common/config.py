@@ -27,11 +27,12 @@ def load_yaml(schema, text: str, where: str, defaults=None):
     """Loads `text` into the dataclass `schema` (over `defaults`, if given);
     bad input raises ConfigError whose message starts with the field name."""
     try:
-        raw = yaml_load(data=text)
+        # Drake's yaml_load takes an empty `data` for no data at all.
+        raw = yaml_load(data=text) if text.strip() else None
     except Exception as e:
         raise ConfigError(f"{where}: not valid YAML ({_one_line(e)})") from None
-    if raw is None:
-        raw = {}
+    if raw is None:  # empty, or comments only: an empty mapping, the defaults
+        raw, text = {}, "{}"
     problem = diagnose(schema, raw, where)
     if problem:
         raise ConfigError(problem)

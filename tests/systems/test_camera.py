@@ -1,5 +1,5 @@
-"""Tests of cdpr_drake.systems.camera: the geometric camera alone, the config, and
-the rendered camera with FeatureExtraction on its images."""
+"""Tests of cdpr_drake.systems.camera: the geometric camera alone, the
+config, and the rendered camera with FeatureExtraction on its images."""
 
 import json
 import os
@@ -144,6 +144,18 @@ tag_size_m: 0.06
         CameraConfig(tag_size_m=0.0).validate()
     with pytest.raises(ConfigError, match="camera.renderer"):
         CameraConfig(renderer="ospray").validate()
+
+
+def test_the_camera_refuses_a_bad_config_without_a_scenario():
+    """The camera systems validate the CameraConfig they are given (the
+    same check as the scenario's), naming the field."""
+    bad = CameraConfig(seed=-1)
+    with pytest.raises(ConfigError, match=r"^camera\.seed: "):
+        GeometricCamera(bad)
+    bad = CameraConfig()
+    bad.intrinsics.cy = 480.0
+    with pytest.raises(ConfigError, match=r"^camera\.intrinsics\.cy: "):
+        FeatureExtraction(bad)
 
 
 def test_tag_texture_has_a_white_quiet_zone():

@@ -5,6 +5,7 @@ controller reacts as it should and that nothing logged before the fault is
 lost."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -157,6 +158,32 @@ def test_bad_faults_are_refused_naming_the_field(fault, needle):
         validate_faults([fault], 8)
     assert needle in str(info.value)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda f: CableBreak(8, f), "faults[1].cable"),
+        (lambda f: SensorFaults(8, f), "faults[1].cable"),
+        (lambda f: WinchFaults(8, f), "faults[1].cable"),
+        (lambda f: CableBreak(0, []), "num_cables"),
+        (lambda f: CameraFaults(0.0, [], seed=0), "period"),
+        (lambda f: CameraFaults(0.04, [], seed=-1), "seed"),
+        (
+            lambda f: CameraFaults(0.04, [*f, FaultConfig(kind="x")], 0),
+            "faults[2].kind",
+        ),
+    ],
+)
+def test_fault_systems_refuse_bad_faults_without_a_scenario(make, field):
+    """Each fault system checks the list it is given (the scenario's check,
+    for a system used alone), whatever kinds it keeps."""
+    faults = [
+        FaultConfig(kind="tag_occlusion", t_start=0.5),
+        FaultConfig(kind="cable_break", cable=9, t_start=1.0),
+    ]
+    with pytest.raises(ConfigError, match=f"^{re.escape(field)}: "):
+        make(faults)
 
 
 def test_a_scenario_without_faults_has_no_fault_systems(nominal):
