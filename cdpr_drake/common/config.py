@@ -20,7 +20,7 @@ import typing
 import numpy as np
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
-from cdpr_drake.common.errors import ConfigError
+from cdpr_drake.common.errors import ConfigError, is_real
 
 
 def load_yaml(schema, text: str, where: str, defaults=None):
@@ -89,7 +89,7 @@ def diagnose(schema, value, where: str) -> str | None:
                 return problem
         return None
     if schema is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if not is_real(value):
             return f"{where}: expected a number, got {value!r}"
         if not math.isfinite(value):
             return f"{where}: expected a finite number, got {value!r}"

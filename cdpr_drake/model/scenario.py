@@ -71,7 +71,7 @@ PRETENSION = ("maxmin", "tda")
 
 @dataclasses.dataclass
 class TdaConfig:
-    """Kraus-style tension management (cdpr_drake.tda), used when
+    """Kraus-style tension management (cdpr_drake.model.tda), used when
     tension_management is "tda": the TDA's tensions τ_d at the estimated
     pose, τ_d ∈ [tau_lb_N, robot.max_tension], closest to tau_ref_N, and the
     length correction δl̇ = −k (τ_d − τ_m)."""
@@ -183,7 +183,7 @@ class Scenario:
     control_rate_hz: float = 25.0
     # Eq. 2: constant gain, or ViSP's adaptive gain when `adaptive` is set.
     lambda_gain: float = 0.6
-    # From the camera's exposure to the command (closed_loop.py, "Timing").
+    # From the camera's exposure to the command (assembly/closed_loop.py, "Timing").
     latency_s: float = 0.002
     adaptive: AdaptiveGain | None = None
     # "tca": eq. 11 (off if tca.enabled is false, which is then "none");
@@ -221,13 +221,13 @@ class Scenario:
     seed: int = 0
     log_rate_hz: float | None = None  # None: the controller rate
     end: EndConfig = dataclasses.field(default_factory=EndConfig)
-    # Injected faults (cdpr_drake.faults): cable breaks, sensor, camera and
+    # Injected faults (cdpr_drake.model.faults): cable breaks, sensor, camera and
     # winch faults, with times.
     faults: list[FaultConfig] = dataclasses.field(default_factory=list)
     # Error-controlled RK3 at 1e-3 with steps up to the 40 ms control period:
-    # 30 % fewer derivative evaluations than 1e-4 / 10 ms, and E4 stays within
-    # 0.02 mm and 0.005° of RK5 at 1e-9 (tests/test_accuracy.py). Fixed-step
-    # RK2/RK3 at 2-6.5 ms cost as much and were off by 1.4-3.2 mm.
+    # fewer derivative evaluations than 1e-4 / 10 ms, and E4 stays within
+    # 0.02 mm and 0.005° of RK5 at 1e-9 (tests/simulation/test_accuracy.py).
+    # Fixed-step RK2/RK3 at 2-6.5 ms cost as much and were off by 1.4-3.2 mm.
     simulator: SimulatorConfig = dataclasses.field(
         default_factory=lambda: SimulatorConfig(
             integration_scheme="runge_kutta3",
@@ -302,7 +302,7 @@ class Scenario:
 
     def _validate_timing(self) -> None:
         """The latency against the loops' periods."""
-        # The tension loop updates latency/2 after its sensors (closed_loop.py,
+        # The tension loop updates latency/2 after its sensors (assembly/closed_loop.py,
         # "Timing"), so 512 Hz (1.95 ms) works with the default 2 ms latency.
         if self.latency_s >= self.control_period or (
             self.latency_s / 2 >= self.tension_period

@@ -8,7 +8,7 @@
 
 Frames: P the platform, C the camera (+Cz along the optical axis, +Cx right,
 +Cy down; OpenCV, ViSP and Drake's RgbdSensor agree), T the tag (see
-cdpr_drake.tag), W the world. The camera sees the tag at
+cdpr_drake.model.tag), W the world. The camera sees the tag at
 X_CT = (X_WP · X_PC)⁻¹ · X_WT.
 
 Pixels: OpenCV's convention, which Drake's CameraInfo shares: pixel (i, j)
@@ -17,7 +17,7 @@ is centred on the integer coordinates (u, v) = (i, j), so the image covers
 is ((width − 1)/2, (height − 1)/2).
 
 Poses in the config are the paper's [x, y, z (m); a, b, c (deg)] with ViSP's
-Rxyz Euler angles, R = Rx(a) Ry(b) Rz(c) (cdpr_drake.kinematics).
+Rxyz Euler angles, R = Rx(a) Ry(b) Rz(c) (cdpr_drake.model.kinematics).
 """
 
 import os

@@ -4,7 +4,7 @@ and PoseEstimator.
 Twist order. Every twist on a port is a Drake spatial velocity [ω; v]. The
 paper's (and ViSP's) [v; ω] appears only inside VisualServoLaw, which computes
 eq. 2 in that order and converts its output once; `TWIST_SWAP` is the matrix
-of that conversion, for code that works with matrices (e.g. stability.py).
+of that conversion, for code that works with matrices (e.g. systems/stability.py).
 
 Timing. VisualServoLaw and PoseEstimator are discrete (the 25 Hz controller)
 and hold their outputs in discrete state between updates; Adjoint and
@@ -61,7 +61,7 @@ class VisualServoLaw(DiscreteLeafSystem):
     output is zero, which stops the winches (Fig. 4 has no other fallback).
 
     `offset` delays the updates to t = offset + k · period, to model the
-    processing latency after the camera's exposure (closed_loop.py).
+    processing latency after the camera's exposure (assembly/closed_loop.py, "Timing").
 
     The twist is computed from the inputs at the update and held in discrete
     state, so the output has no direct feedthrough: this is the sampled

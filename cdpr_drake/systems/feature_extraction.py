@@ -1,5 +1,5 @@
 """The FeatureExtraction block of the paper's Fig. 4: AprilTag detection,
-PnP, and the 2½D features (cdpr_drake.features)."""
+PnP, and the 2½D features (cdpr_drake.model.features)."""
 
 import cv2
 import numpy as np
@@ -92,11 +92,11 @@ class FeatureExtraction(DiscreteLeafSystem):
       X_CT (abstract RigidTransform): the tag pose in the camera
 
     Rate: periodic, at the camera period (and at initialisation), `offset`
-    seconds after the camera's exposures (processing latency; closed_loop.py
+    seconds after the camera's exposures (processing latency; assembly/closed_loop.py
     explains why a sampled chain needs it).
 
     Equations: X_CT = solvePnP(IPPE_SQUARE) of the four corners with the
-    known tag size; X_CdC = X_CdT · X_CT⁻¹; s as in cdpr_drake.features.
+    known tag size; X_CdC = X_CdT · X_CT⁻¹; s as in cdpr_drake.model.features.
     When the tag is not found the last values are held and visible = 0.
     Before the first detection the outputs are those of X_CT = X_CdT (s = s*,
     so a servo law that ignores `visible` commands nothing).

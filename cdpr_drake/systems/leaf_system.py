@@ -3,11 +3,10 @@
 Why it exists (speed). A Diagram's time derivative calls
 CalcTimeDerivatives on every subsystem, and for a Python LeafSystem that
 does not define DoCalcTimeDerivatives pydrake's trampoline looks for the
-Python override and falls back to C++ on each call: about 7 µs per block
-per derivative evaluation, measured here with Drake 1.58, against about
-0.6 µs when the method is defined in Python and does nothing. With nine
-discrete or stateless Python blocks in Fig. 4 that was about 65 µs of every
-derivative evaluation of the closed loop, more than the plant itself.
+Python override and falls back to C++ on each call, which costs several
+times an empty method defined in Python. Over the discrete or stateless
+Python blocks of Fig. 4 that was more of every derivative evaluation of the
+closed loop than the plant itself (`cdpr-drake bench`).
 """
 
 from pydrake.systems.framework import LeafSystem

@@ -15,14 +15,13 @@ none of MultibodyPlant's machinery.
 
 The derivative is computed twice over (speed). `_dynamics` below is
 the readable reference, in scalar Python on purpose: for 3-vectors, numpy's
-per-call overhead (a few µs each, dozens of calls per evaluation) costs
-several times the arithmetic itself. When the C extension
-`cdpr_drake.systems.cable_core` was built at install time (it needs a C compiler and
-Python's headers), the same formulas run there instead: about 35 → 7 µs per
-evaluation in a Simulator, within about 1 µs of a Python system that does
-nothing but the same I/O (`cdpr-drake bench`, floor). Without it, or with
-the environment variable CDPR_DRAKE_PURE_PYTHON=1 when the system is built,
-the plant runs `_dynamics`; `CablePlant.core` says which.
+per-call overhead (dozens of calls per evaluation) costs several times the
+arithmetic itself. When the C extension `cdpr_drake.systems.cable_core` was
+built at install time (it needs a C compiler and Python's headers), the
+same formulas run there instead, at close to the cost of a Python system
+that does nothing but the same I/O (`cdpr-drake bench`, floor). Without it,
+or with the environment variable CDPR_DRAKE_PURE_PYTHON=1 when the system is
+built, the plant runs `_dynamics`; `CablePlant.core` says which.
 """
 
 import array
@@ -135,9 +134,9 @@ class CablePlant(LeafSystem):
         core = compiled_core()
         self.core = "python" if core is None else "compiled"
         self._core_plant = None if core is None else core.plant
-        # array.array rather than numpy: its buffer is cheaper to request
-        # (about 0.15 µs a call with numpy 2). The outputs stay numpy arrays,
-        # which SetFromVector takes three times faster than an array.array.
+        # array.array rather than numpy: its buffer is cheaper to request.
+        # The outputs stay numpy arrays, which SetFromVector takes faster
+        # than an array.array.
         self._params = array.array("d", pack_robot(robot, self.gravity_W))
         self._xdot = np.zeros(NUM_STATES)
         self._tension = np.zeros(m)
@@ -303,8 +302,7 @@ class CablePlant(LeafSystem):
         if core is not None:
             # The core reads the views in place and writes the preallocated
             # _xdot; SetFromVector copies it into Drake's storage, which is
-            # cheaper than fetching a writable view of it (about 0.5 against
-            # 1.4 µs with Drake 1.58's bindings).
+            # cheaper than fetching a writable view of it through the bindings.
             core(self._params, x, l, self._xdot, None)
             derivatives.SetFromVector(self._xdot)
             return

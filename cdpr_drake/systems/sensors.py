@@ -49,7 +49,7 @@ class TensionSensors(DiscreteLeafSystem):
     how many contexts were made, and cloning or restoring a context replays
     the same noise.
 
-    Parameters (defaults in TensionSensorConfig, robot.py): min_N −25, max_N
+    Parameters (defaults in TensionSensorConfig, model/robot.py): min_N −25, max_N
     75, accuracy_N 0.24, repeatability_N 0.01, all in N.
     """
 

@@ -19,7 +19,7 @@ from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
 class StabilityMonitor(DiscreteLeafSystem):
     """The stability criterion of eq. 10, evaluated online: the tracking
-    runs' (tracking.py), whose failure rule reads Π during the run. The
+    runs' (simulation/tracking.py), whose failure rule reads Π during the run. The
     E-type runs compute the same quantities after the run from their logs
     (stability.stability_batch, in logged_signals): it feeds nothing in
     their loop, and this block cost ~13% of the E4 loop.

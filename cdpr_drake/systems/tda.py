@@ -5,7 +5,7 @@ The TDA is the quadratic program
     minimise ‖τ − τ_ref‖²   subject to   W τ = −w_ext,   τ_lb ≤ τ ≤ τ_max,
 
 with W the wrench matrix (6 × m, [torque; force] about P's origin in W) and
-w_ext the external wrench on the platform (gravity, cdpr_drake.kinematics).
+w_ext the external wrench on the platform (gravity, cdpr_drake.model.kinematics).
 The default τ_ref is the middle of the bounds, (τ_lb + τ_max)/2, as in Pott's
 closed-form TDA. On a fully-constrained robot τ_ref sets the pretension (the
 null space has a positive vector); on a suspended one the null space mixes

@@ -64,7 +64,8 @@ def tension_color(tau: float, max_tension: float) -> tuple[float, float, float]:
     """The colour [r, g, b] of a cable at tension tau: piecewise linear
     through blue (0), cyan (¼), green (½), yellow (¾) and red (max_tension),
     clipped outside [0, max_tension]."""
-    # Plain floats: np.interp costs ~5 µs a call, this runs 200 times a second.
+    # Plain floats: np.interp's call costs more than this, run for every cable
+    # at every frame.
     s = min(max(float(tau) / max_tension, 0.0), 1.0)
     k = min(int(s * 4.0), 3)
     w = s * 4.0 - k
@@ -78,7 +79,7 @@ def tension_color(tau: float, max_tension: float) -> tuple[float, float, float]:
 
 def _intrinsics(camera_intrinsics):
     """(width, height, fx, fy, cx, cy) of a Drake CameraInfo or of anything
-    with those attributes (cdpr_drake.camera.IntrinsicsConfig)."""
+    with those attributes (cdpr_drake.model.camera.IntrinsicsConfig)."""
     k = camera_intrinsics
     if hasattr(k, "focal_x"):
         return (
@@ -95,7 +96,7 @@ def _intrinsics(camera_intrinsics):
 def frustum_segments(camera_intrinsics, depth: float):
     """(start, end), 3 × 8 each: the edges of the camera's view pyramid in C
     (+Cz the optical axis), cut at `depth` metres; pixel edges at −0.5 and
-    width − 0.5 as in cdpr_drake.camera. camera_intrinsics: a CameraInfo or
+    width − 0.5 as in cdpr_drake.model.camera. camera_intrinsics: a CameraInfo or
     an IntrinsicsConfig."""
     w, h, fx, fy, cx, cy = _intrinsics(camera_intrinsics)
     uv = [(-0.5, -0.5), (w - 0.5, -0.5), (w - 0.5, h - 0.5), (-0.5, h - 0.5)]
@@ -156,7 +157,7 @@ class CdprVisualizer(DiscreteLeafSystem):
     camera_intrinsics are given; fixed in P, out to frustum_depth) and the
     tag on the floor (if X_WT is given; a black square of side tag_size in a
     white margin, face +Tz). camera_intrinsics is a Drake CameraInfo or a
-    cdpr_drake.camera.IntrinsicsConfig. Paths are under "/" + prefix. The
+    cdpr_drake.model.camera.IntrinsicsConfig. Paths are under "/" + prefix. The
     browser's view is set with SetCameraPose(view_from, view_to), in W,
     unless view_from is None.
     """
@@ -457,7 +458,7 @@ class CameraVideo(DiscreteLeafSystem):
 
     @staticmethod
     def from_camera_config(config, **kwargs) -> "CameraVideo":
-        """From a cdpr_drake.camera.CameraConfig (intrinsics, tag, X_CdT,
+        """From a cdpr_drake.model.camera.CameraConfig (intrinsics, tag, X_CdT,
         period)."""
         k = config.intrinsics
         return CameraVideo(

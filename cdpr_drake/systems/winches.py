@@ -44,7 +44,7 @@ class Winches(LeafSystem):
     which is the one output with direct feedthrough from the input. With
     T > 0 both outputs are state, so the winches break algebraic loops.
 
-    Parameters (defaults in WinchConfig, robot.py): max_velocity (m/s, 0.5),
+    Parameters (defaults in WinchConfig, model/robot.py): max_velocity (m/s, 0.5),
     max_acceleration (m/s², 5.0), time_constant T (s, 0.1). Either limit may
     be math.inf. initial_lengths (m,) is the default l (zeros if None; set real
     lengths with set_lengths or here before simulating, since the cable law
@@ -53,7 +53,7 @@ class Winches(LeafSystem):
     `core` is "compiled" when the derivative is computed by
     cdpr_drake.systems.cable_core, "python" when by the scalar Python reference in
     DoCalcTimeDerivatives (CDPR_DRAKE_PURE_PYTHON=1 at construction forces
-    it; see plant.py).
+    it; see systems/plant.py).
     """
 
     def __init__(
@@ -166,8 +166,8 @@ class Winches(LeafSystem):
             return
         # The reference, and the fallback. Scalar Python on lists, clamped
         # with comparisons: this runs at every derivative evaluation, and
-        # np.clip (or min/max) on m numbers cost several times the rest
-        # . A NaN command stays NaN.
+        # np.clip (or min/max) on m numbers cost several times the rest.
+        # A NaN command stays NaN.
         v_max, a_max, T = self._v_max, self._a_max, self._T
         command = self.cable_velocity_command_input.EvalBasicVector(context)
         u = [
@@ -199,9 +199,9 @@ def add_cable_length_feed(builder, winches: Winches):
     """The port of the winches' lengths l for the cable plant: their state
     through a C++ Demultiplexer, the same values as cable_length.
 
-    Speed: the plant reads l at every derivative evaluation, where
-    a Python output port (cable_length) costs ~4 µs and a C++ one next to
-    nothing; the state output port and the Demultiplexer are both C++."""
+    Speed: the plant reads l at every derivative evaluation, where a Python
+    output port (cable_length) costs far more than a C++ one; the state
+    output port and the Demultiplexer are both C++."""
     m = winches.num_cables
     if winches.time_constant == 0:
         return winches.state_output  # the state is l itself
