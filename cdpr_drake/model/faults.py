@@ -50,7 +50,8 @@ _REQUIRED = {
 
 @dataclasses.dataclass
 class FaultConfig:
-    """One injected fault (see the module docstring for the kinds)."""
+    """One injected fault: `kind` and the fields it uses (_FIELDS above;
+    what each kind does is said in cdpr_drake.systems.faults)."""
 
     kind: str = ""
     cable: int | None = None  # 1-based
