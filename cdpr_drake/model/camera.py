@@ -98,12 +98,12 @@ class CameraConfig:
     cable-slack transfer happens).
 
     mode: "geometric" (projected corners) or "rendered" (an image).
-    renderer: the rendered mode's engine: "gl" (RenderEngineGl, about 2.5 ms
-      a frame here; needs Xvfb, started on demand, or an X display), "vtk"
-      (RenderEngineVtk, headless, 25-45 ms a frame here: most of it is its
-      always-on FXAA pass, a full-screen shader at ~80 ns a pixel in Mesa's
-      software rasteriser), or "auto": gl when it can have a display, else
-      vtk with a warning.
+    renderer: the rendered mode's engine: "gl" (RenderEngineGl, the faster;
+      needs Xvfb, started on demand, or an X display), "vtk"
+      (RenderEngineVtk, headless, about ten times slower a frame: most of it
+      is its always-on FXAA pass, a full-screen shader in Mesa's software
+      rasteriser), or "auto": gl when it can have a display, else vtk with a
+      warning (`cdpr-drake bench` times both).
     period_s: the camera's frame period (25 Hz in the paper).
     pixel_noise_std_px: std of the Gaussian noise added to each corner
       coordinate in geometric mode; seed makes it reproducible.

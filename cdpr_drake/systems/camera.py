@@ -198,8 +198,8 @@ PRINCIPAL_POINT_SHIFT_PX = 0.5
 
 # The background: what the camera sees around the tag (the floor), drawn as
 # the clear colour rather than as a floor box: a full-screen floor quad is
-# most of RenderEngineGl's per-pixel cost (15-19 ms a frame here, 2.5 ms
-# without). 0.42 is the grey the lit floor box had in VTK's images.
+# most of RenderEngineGl's per-pixel cost. 0.42 is the grey the lit floor box
+# had in VTK's images.
 BACKGROUND_GREY = 0.42
 
 

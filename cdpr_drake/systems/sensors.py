@@ -149,5 +149,5 @@ class TensionSensors(DiscreteLeafSystem):
         np.maximum(tau, self._min_N, out=tau)
         np.minimum(tau, self._max_N, out=tau)
         discrete_state.set_value(self._measured_index, tau)
-        # SetAtIndex: set_value from a list costs ~10x more.
+        # SetAtIndex: set_value from a list costs much more.
         discrete_state.get_mutable_vector(self._count_index).SetAtIndex(0, k + 1.0)
