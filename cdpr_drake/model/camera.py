@@ -103,7 +103,7 @@ class CameraConfig:
       (RenderEngineVtk, headless, about ten times slower a frame: most of it
       is its always-on FXAA pass, a full-screen shader in Mesa's software
       rasteriser), or "auto": gl when it can have a display, else vtk with a
-      warning (`cdpr-drake bench` times both).
+      warning (`cdpr-drake bench` times the one in use).
     period_s: the camera's frame period (25 Hz in the paper).
     pixel_noise_std_px: std of the Gaussian noise added to each corner
       coordinate in geometric mode; seed makes it reproducible.
