@@ -4,6 +4,12 @@
 message does not always name the field, so `load_yaml` walks the raw YAML
 against the dataclass schema to say which field is wrong and what it expected.
 
+Before either, `safe_load.check_yaml` reads the parser's events to refuse a
+document that would expand past a bound (aliases), nest too deep, carry a tag
+that is not the schema's own or repeat a key; files are read by
+`safe_load.read_text` (regular files only, a size limit). `load_yaml_file`
+is the one way the program loads a YAML file.
+
 Loading checks the form of a document: YAML syntax, known keys, the type of
 each value, and that no number is .nan or .inf (no field of any schema takes
 them; refused here so that the message carries the YAML path). What the values
@@ -14,6 +20,7 @@ config: that is where a bound belongs.
 
 import dataclasses
 import math
+import os
 import types
 import typing
 
@@ -21,11 +28,31 @@ import numpy as np
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
 from cdpr_drake.common.errors import ConfigError, is_real
+from cdpr_drake.common.safe_load import check_yaml, read_text, schema_tags
 
 
-def load_yaml(schema, text: str, where: str, defaults=None):
+def load_yaml_file(schema, path, where: str, defaults=None):
+    """Loads the YAML file `path` into the dataclass `schema` (over
+    `defaults`, if given), read with safe_load.read_text; bad input raises
+    ConfigError whose message starts with the field name and ends with the
+    file's."""
+    return load_yaml(schema, read_text(path, where), where, defaults, source=path)
+
+
+def load_yaml(schema, text: str, where: str, defaults=None, source=None):
     """Loads `text` into the dataclass `schema` (over `defaults`, if given);
-    bad input raises ConfigError whose message starts with the field name."""
+    bad input raises ConfigError whose message starts with the field name
+    (and ends with "(in SOURCE)", when `source`, the file, is given)."""
+    try:
+        return _load_yaml(schema, text, where, defaults)
+    except ConfigError as e:
+        if source is None:
+            raise
+        raise ConfigError(f"{e} (in {os.fspath(source)})") from None
+
+
+def _load_yaml(schema, text: str, where: str, defaults):
+    check_yaml(text, where, schema_tags(schema))
     try:
         # Drake's yaml_load takes an empty `data` for no data at all.
         raw = yaml_load(data=text) if text.strip() else None

@@ -16,13 +16,18 @@ Bad input raises ConfigError with one line that names the field, the file
 and what was expected.
 """
 
+import dataclasses
 import errno
+import functools
 import os
 import stat
+import types
+import typing
 import xml.etree.ElementTree as ElementTree
 
 import defusedxml
 import defusedxml.ElementTree
+import yaml
 
 from cdpr_drake.common.errors import ConfigError
 
@@ -93,7 +98,7 @@ def read_text(path, field: str, limit: int = MAX_YAML_BYTES) -> str:
     return text
 
 
-def _xml_line(e: Exception) -> str:
+def _one_line(e: Exception) -> str:
     return " ".join(str(e).split())
 
 
@@ -120,6 +125,209 @@ def parse_xml(path, field: str) -> ElementTree.Element:
             f"{where}: expected XML without external references, found {e}"
         ) from None
     except ElementTree.ParseError as e:
-        raise ConfigError(f"{where}: not well-formed XML ({_xml_line(e)})") from None
+        raise ConfigError(f"{where}: not well-formed XML ({_one_line(e)})") from None
     except (LookupError, ValueError) as e:  # an unknown or wrong encoding
-        raise ConfigError(f"{where}: not readable XML ({_xml_line(e)})") from None
+        raise ConfigError(f"{where}: not readable XML ({_one_line(e)})") from None
+
+
+# A YAML document may expand (aliases counted at every use) to at most this
+# many nodes: the largest shipped file has a few hundred, and loading walks
+# the expanded document several times.
+MAX_YAML_NODES = 20_000
+
+# ... and nest at most this deep: the schemas nest five deep, and the YAML
+# composer and the loaders recurse once or more per level.
+MAX_YAML_DEPTH = 32
+
+_CORE = "tag:yaml.org,2002:"
+_DRAKE_PRIMITIVES = (bool, int, float, str)
+
+
+def _short_tag(tag: str) -> str:
+    return "!!" + tag[len(_CORE) :] if tag.startswith(_CORE) else tag
+
+
+@functools.cache
+def schema_tags(schema) -> frozenset[str]:
+    """The YAML tags a document of `schema` may carry: those Drake's
+    yaml_dump_typed writes for it. A union member other than the first is
+    tagged: a class with its name (!Gaussian, !Uniform, ...), a plain type
+    with its core tag (!!int, !!str, ...)."""
+    tags, seen, todo = set(), set(), [schema]
+    while todo:
+        t = todo.pop()
+        if t in seen:
+            continue
+        seen.add(t)
+        origin, args = typing.get_origin(t), typing.get_args(t)
+        if origin in (typing.Union, types.UnionType):
+            for arg in args[1:]:
+                if arg in _DRAKE_PRIMITIVES:
+                    tags.add(_CORE + arg.__name__)
+                elif isinstance(arg, type) and arg is not type(None):
+                    tags.add("!" + arg.__name__)
+        if args:
+            todo.extend(a for a in args if a is not type(None))
+        elif dataclasses.is_dataclass(t):
+            todo.extend(typing.get_type_hints(t).values())
+        elif isinstance(t, type) and hasattr(t, "__fields__"):
+            # A Drake class bound with DefAttributesUsingSerialize.
+            todo.extend(f.type for f in t.__fields__ if isinstance(f.type, type))
+    return frozenset(tags)
+
+
+class _Node:
+    """A mapping or sequence being read: its YAML path, and what it holds so
+    far, with aliases expanded (nodes, levels of nesting)."""
+
+    __slots__ = (
+        "path",
+        "is_mapping",
+        "anchor",
+        "size",
+        "height",
+        "items",
+        "keys",
+        "key",
+    )
+
+    def __init__(self, path: str, is_mapping: bool, anchor: str | None):
+        self.path, self.is_mapping, self.anchor = path, is_mapping, anchor
+        self.size, self.height, self.items = 1, 1, 0
+        self.keys, self.key = set(), None
+
+    def holds(self, size: int, height: int) -> None:
+        self.size += size
+        self.height = max(self.height, height + 1)
+
+
+_NODE_EVENTS = (
+    yaml.ScalarEvent,
+    yaml.AliasEvent,
+    yaml.MappingStartEvent,
+    yaml.SequenceStartEvent,
+)
+_END_EVENTS = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
+
+
+def check_yaml(text: str, where: str, tags=frozenset()) -> None:
+    """Refuses, before anything is built from it, a YAML document that
+    expands (each alias counted at every use) past MAX_YAML_NODES nodes or
+    nests deeper than MAX_YAML_DEPTH, has a recursive or undefined alias, a
+    tag not in `tags`, a key that is not a plain value, or a key twice in a
+    mapping (a merge key `<<` may be overridden). The ConfigError names the
+    YAML path under `where`, and the anchor when an alias is the cause.
+
+    It reads the parser's events and never composes the document, so that it
+    costs what the text costs, however far the text would expand."""
+    stack: list[_Node] = []
+    anchors: dict[str, tuple[int, int, str | None]] = {}  # size, height, scalar
+    busy: set[str] = set()  # the anchors of the nodes being read
+    total = 0
+
+    def refuse(path: str, expected: str):
+        raise ConfigError(f"{path}: {expected}")
+
+    def count(path: str, size: int, alias: str | None = None) -> None:
+        nonlocal total
+        total += size
+        if total <= MAX_YAML_NODES:
+            return
+        if alias is None:
+            refuse(path, f"expected a document of at most {MAX_YAML_NODES} nodes")
+        refuse(
+            path,
+            f"alias *{alias} (anchor &{alias}) expands the document past "
+            f"{MAX_YAML_NODES} nodes; expected fewer aliases",
+        )
+
+    def check_depth(path: str, depth: int, alias: str | None = None) -> None:
+        if depth > MAX_YAML_DEPTH:
+            via = f" (alias *{alias} of anchor &{alias})" if alias else ""
+            refuse(path, f"expected at most {MAX_YAML_DEPTH} levels of nesting{via}")
+
+    try:
+        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(event, _END_EVENTS):
+                node = stack.pop()
+                if node.anchor is not None:
+                    busy.discard(node.anchor)
+                    anchors[node.anchor] = (node.size, node.height, None)
+                if stack:
+                    stack[-1].holds(node.size, node.height)
+                continue
+            if not isinstance(event, _NODE_EVENTS):
+                if isinstance(event, yaml.DocumentStartEvent):
+                    anchors.clear()  # anchors are per document
+                continue
+            parent = stack[-1] if stack else None
+            is_key = parent is not None and parent.is_mapping and parent.items % 2 == 0
+            if parent is None:
+                path = where
+            elif not parent.is_mapping:
+                path = f"{parent.path}[{parent.items}]"
+            elif is_key:
+                path = parent.path
+            else:
+                path = f"{parent.path}.{parent.key}"
+            if is_key:
+                parent.key = _key(event, path, anchors)
+                is_merge = (
+                    isinstance(event, yaml.ScalarEvent)
+                    and event.value == "<<"
+                    and event.tag is None
+                    and event.implicit[0]
+                )
+                if parent.key in parent.keys and not is_merge:
+                    refuse(f"{path}.{parent.key}", "duplicate key; expected it once")
+                parent.keys.add(parent.key)
+            if parent is not None:
+                parent.items += 1
+            if isinstance(event, yaml.AliasEvent):
+                name = event.anchor
+                if name in busy:
+                    refuse(path, f"alias *{name} inside its own anchor &{name}")
+                if name not in anchors:
+                    refuse(path, f"alias *{name} before any anchor &{name}")
+                size, height, _ = anchors[name]
+                count(path, size, name)
+                check_depth(path, len(stack) + height, name)
+                parent.holds(size, height)  # an alias is never the root
+                continue
+            if event.tag is not None and event.tag not in tags:
+                allowed = sorted(_short_tag(t) for t in tags)
+                expected = f"one of {allowed}" if allowed else "no tag"
+                refuse(
+                    path,
+                    f"tag {_short_tag(event.tag)} is not allowed; expected {expected}",
+                )
+            if event.anchor is not None and (
+                event.anchor in anchors or event.anchor in busy
+            ):
+                refuse(path, f"anchor &{event.anchor} twice; expected it once")
+            count(path, 1)
+            if isinstance(event, yaml.ScalarEvent):
+                if event.anchor is not None:
+                    anchors[event.anchor] = (1, 0, event.value)
+                if parent is not None:
+                    parent.holds(1, 0)
+                continue
+            is_mapping = isinstance(event, yaml.MappingStartEvent)
+            stack.append(_Node(path, is_mapping, event.anchor))
+            if event.anchor is not None:
+                busy.add(event.anchor)
+            check_depth(path, len(stack))
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{where}: not valid YAML ({_one_line(e)})") from None
+
+
+def _key(event, path: str, anchors) -> str:
+    """The key an event is, if it is a plain value (or an alias of one)."""
+    if isinstance(event, yaml.ScalarEvent):
+        return event.value
+    if isinstance(event, yaml.AliasEvent):
+        scalar = anchors.get(event.anchor, (0, 0, None))[2]
+        if scalar is not None:
+            return scalar
+    kind = "a mapping" if isinstance(event, yaml.MappingStartEvent) else "a list"
+    raise ConfigError(f"{path}: expected a key that is a plain value, got {kind}")
