@@ -48,7 +48,7 @@ from pydrake.common.schema import (
 )
 from pydrake.common.yaml import yaml_dump_typed
 
-from cdpr_drake.common.config import load_yaml
+from cdpr_drake.common.config import load_yaml_file
 from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.scenario import Distribution
 
@@ -110,12 +110,7 @@ def load_spec(path) -> SweepSpec:
     """A sweep spec from YAML; bad input raises a one-line ConfigError that
     names the field."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as e:
-        reason = "not UTF-8 text" if isinstance(e, UnicodeDecodeError) else e.strerror
-        raise ConfigError(f"sweep spec: cannot read {path} ({reason})") from None
-    spec = load_yaml(SweepSpec, text, "sweep")
+    spec = load_yaml_file(SweepSpec, path, "sweep")
     base = Path(spec.scenario)
     if base.suffix in (".yaml", ".yml") and not base.is_absolute():
         spec.scenario = str(path.parent / base)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdpr_drake.common.config import load_yaml
+from cdpr_drake.common.config import load_yaml, load_yaml_file
 from cdpr_drake.common.errors import (
     ConfigError,
     finite_number,
@@ -248,18 +248,14 @@ def load_robot_config(name_or_path: str = "acrobot") -> RobotConfig:
     """Loads a robot's YAML by built-in name or file path (unvalidated)."""
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml") or path.exists():
-        if not path.is_file():
-            raise ConfigError(f"robot: cannot read file {name_or_path}")
-        text = path.read_text()
-    else:
-        builtin = resources.files("cdpr_drake") / "robots" / f"{name_or_path}.yaml"
-        if not builtin.is_file():
-            raise ConfigError(
-                f"robot: expected a YAML file or one of {builtin_robots()}, "
-                f"got {name_or_path!r}"
-            )
-        text = builtin.read_text()
-    return load_yaml(RobotConfig, text, "robot")
+        return load_yaml_file(RobotConfig, name_or_path, "robot")
+    builtin = resources.files("cdpr_drake") / "robots" / f"{name_or_path}.yaml"
+    if not builtin.is_file():
+        raise ConfigError(
+            f"robot: expected a YAML file or one of {builtin_robots()}, "
+            f"got {name_or_path!r}"
+        )
+    return load_yaml(RobotConfig, builtin.read_text(), "robot")
 
 
 def load_robot(name_or_path: str = "acrobot") -> Robot:

@@ -29,6 +29,7 @@ from cdpr_drake.common.errors import (
     positive_number,
     random_seed,
 )
+from cdpr_drake.common.safe_load import read_text
 from cdpr_drake.model.camera import (
     CameraConfig,
     PoseConfig,
@@ -459,15 +460,7 @@ def builtin_scenarios() -> list[str]:
 def scenario_text(name_or_path: str) -> str:
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml") or path.exists():
-        try:
-            return path.read_text()
-        except (OSError, UnicodeDecodeError) as e:
-            reason = (
-                "not UTF-8 text" if isinstance(e, UnicodeDecodeError) else e.strerror
-            )
-            raise ConfigError(
-                f"scenario: cannot read file {name_or_path} ({reason})"
-            ) from None
+        return read_text(name_or_path, "scenario")
     builtin = resources.files("cdpr_drake") / "scenarios" / f"{name_or_path}.yaml"
     if not builtin.is_file():
         raise ConfigError(
@@ -481,7 +474,8 @@ def load_with_overrides(schema, name_or_path: str, overrides=()):
     """A scenario of type `schema` (Scenario or a subclass) from a built-in
     name or a YAML file, then `key=value` overrides in YAML syntax with
     dotted keys, each loaded over the result so far; not validated."""
-    scenario = load_yaml(schema, scenario_text(name_or_path), "scenario")
+    text = scenario_text(name_or_path)
+    scenario = load_yaml(schema, text, "scenario", source=name_or_path)
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"--set: expected key=value, got {item!r}")
