@@ -16,10 +16,12 @@ Bad input raises ConfigError with one line that names the field, the file
 and what was expected.
 """
 
+import codecs
 import dataclasses
 import errno
 import functools
 import os
+import re
 import stat
 import types
 import typing
@@ -112,7 +114,7 @@ def parse_xml(path, field: str) -> ElementTree.Element:
     data = read_bytes(path, field, MAX_XML_BYTES)
     where = f"{field}: {os.fspath(path)}"
     try:
-        return defusedxml.ElementTree.fromstring(
+        root = defusedxml.ElementTree.fromstring(
             data, forbid_dtd=False, forbid_entities=True, forbid_external=True
         )
     except defusedxml.EntitiesForbidden as e:
@@ -128,6 +130,45 @@ def parse_xml(path, field: str) -> ElementTree.Element:
         raise ConfigError(f"{where}: not well-formed XML ({_one_line(e)})") from None
     except (LookupError, ValueError) as e:  # an unknown or wrong encoding
         raise ConfigError(f"{where}: not readable XML ({_one_line(e)})") from None
+    # With an external DTD, which is never read, expat drops a reference to
+    # an undeclared entity in an attribute value without a word.
+    name = _undeclared_entity(data)
+    if name is not None:
+        raise ConfigError(
+            f"{where}: expected only the entities XML predefines "
+            f"(&amp; &lt; &gt; &quot; &apos;), found &{name};"
+        )
+    return root
+
+
+_XML_LITERAL = re.compile(r"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>", re.DOTALL)
+_XML_REFERENCE = re.compile(r"&([^\s&;<>#][^\s&;<>]*);")
+_XML_PREDEFINED = {"amp", "lt", "gt", "quot", "apos"}
+_XML_ENCODING = re.compile(rb"<\?xml[^>]*?encoding\s*=\s*[\"']([A-Za-z0-9._-]+)")
+
+
+def _undeclared_entity(data: bytes) -> str | None:
+    """The first entity reference of a well-formed document that is not one
+    of XML's five, outside comments, CDATA and processing instructions."""
+    if data.startswith(codecs.BOM_UTF8):
+        encoding = "utf-8-sig"
+    elif data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
+        encoding = "utf-16"
+    elif data.startswith(b"<\0?\0"):
+        encoding = "utf-16-le"
+    elif data.startswith(b"\0<\0?"):
+        encoding = "utf-16-be"
+    else:
+        declared = _XML_ENCODING.match(data)
+        encoding = declared.group(1).decode() if declared else "utf-8"
+    try:
+        text = data.decode(encoding, errors="replace")
+    except LookupError:  # expat read it, so the scan has nothing to add
+        return None
+    for match in _XML_REFERENCE.finditer(_XML_LITERAL.sub("", text)):
+        if match.group(1) not in _XML_PREDEFINED:
+            return match.group(1)
+    return None
 
 
 # A YAML document may expand (aliases counted at every use) to at most this
