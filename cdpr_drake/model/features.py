@@ -19,6 +19,12 @@ loop uses (theta_u, interaction_matrix), a scalar one on Python floats for the
 StabilityMonitor (theta_u_from_rows, interaction_matrix_scalar) and a batch
 one on stacks of N samples for Π after a run (theta_u_batch,
 interaction_matrix_batch). The tests hold each to the numpy form.
+
+The features of the other servo laws follow at the end of the module, in the
+same [v; ω] order: IBVS on the tag's four corners (normalised_points,
+corner_features, point_interaction_matrix, ibvs_interaction_matrix) and PBVS
+on the pose of the camera in the desired camera frame (pbvs_features,
+pbvs_interaction_matrix), each with its batch form.
 """
 
 import math
@@ -416,3 +422,121 @@ def paper_twist(V_drake) -> np.ndarray:
 
 
 drake_twist = paper_twist  # [v; ω] (paper) → [ω; v] (Drake)
+
+
+# --- the features of the other servo laws ----------------------------------------
+
+# The servo laws with features here: the paper's 2½D law (eq. 2), IBVS, PBVS.
+SERVO_LAWS = ("2.5d", "ibvs", "pbvs")
+# Where IBVS takes its L̂: at the current features, at the goal, or their
+# mean (Chaumette & Hutchinson 2006, Part I, "IBVS").
+IBVS_INTERACTIONS = ("current", "desired", "mean")
+#
+# IBVS and PBVS as Chaumette & Hutchinson write them ("Visual servo control,
+# Part I", IEEE Robotics & Automation Magazine, 2006), in the same [v; ω]
+# order as L_s above:
+#
+#   IBVS: s = [x_1, y_1, …, x_4, y_4], the normalised image coordinates of the
+#         tag's four corners, L_x (2×6 per point) at the current x, y and the
+#         corner's depth Z.
+#   PBVS: s = [p_CdC; θu(R_CdC)], the camera's pose in the desired camera
+#         frame, s* = 0, L = [[R_CdC, 0], [0, L_ω]]; its v = −λ R_CdCᵀ p_CdC
+#         moves the camera's origin on a straight line in Cd.
+
+
+def normalised_points(corners_px, K) -> np.ndarray:
+    """(2n,) [x_1, y_1, …] of pixel points (n×2) by K⁻¹: y = (v − c_y) / f_y,
+    x = (u − c_x − K₀₁ y) / f_x (K₀₁ the skew, zero for a pinhole)."""
+    uv = np.asarray(corners_px, dtype=float).reshape(-1, 2)
+    K = np.asarray(K, dtype=float)
+    y = (uv[:, 1] - K[1, 2]) / K[1, 1]
+    x = (uv[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
+    return np.stack([x, y], axis=1).reshape(-1)
+
+
+def corner_features(X_CT: RigidTransform, p_TQ) -> tuple[np.ndarray, np.ndarray]:
+    """(s (2n,), Z (n,)): the normalised image coordinates [x_1, y_1, …] of the
+    points p_TQ (n×3, in T; the tag's corners for IBVS) seen from C at X_CT,
+    and their depths Z_i = p_CQi.z."""
+    p_CQ = X_CT.rotation().matrix() @ np.asarray(p_TQ, dtype=float).T
+    p_CQ = p_CQ.T + X_CT.translation()
+    Z = p_CQ[:, 2]
+    return (p_CQ[:, 0:2] / Z[:, None]).reshape(-1), Z
+
+
+def point_interaction_matrix(x: float, y: float, Z: float) -> np.ndarray:
+    """L_x (2×6) of one image point, d(x, y)/dt = L_x [v; ω] (Chaumette &
+    Hutchinson 2006, eq. 11; rows 4-5 of the 2½D L_s):
+
+        [ -1/Z   0    x/Z    x·y    -(1 + x²)   y ]
+        [  0   -1/Z   y/Z   1 + y²    -x·y     -x ]
+    """
+    return np.array(
+        [
+            [-1.0 / Z, 0.0, x / Z, x * y, -(1.0 + x * x), y],
+            [0.0, -1.0 / Z, y / Z, 1.0 + y * y, -x * y, -x],
+        ]
+    )
+
+
+def ibvs_interaction_matrix(s, Z) -> np.ndarray:
+    """L (2n×6): the point_interaction_matrix of each point of s = [x_1, y_1,
+    …] at its depth Z_i, stacked."""
+    xy = np.asarray(s, dtype=float).reshape(-1, 2)
+    Z = np.asarray(Z, dtype=float).reshape(-1)
+    return np.vstack(
+        [point_interaction_matrix(x, y, z) for (x, y), z in zip(xy, Z, strict=True)]
+    )
+
+
+def ibvs_interaction_matrix_batch(s, Z) -> np.ndarray:
+    """(N, 2n, 6) ibvs_interaction_matrix of a stack of s (N, 2n) and Z
+    (N, n). Z = 0 gives inf or NaN (no error)."""
+    s = np.asarray(s, dtype=float)
+    N = len(s)
+    x, y = s.reshape(N, -1, 2)[:, :, 0], s.reshape(N, -1, 2)[:, :, 1]
+    Z = np.asarray(Z, dtype=float).reshape(x.shape)
+    L = np.zeros((N, x.shape[1], 2, 6))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        L[:, :, 0, 0] = -1.0 / Z
+        L[:, :, 0, 2] = x / Z
+        L[:, :, 1, 1] = -1.0 / Z
+        L[:, :, 1, 2] = y / Z
+    L[:, :, 0, 3], L[:, :, 0, 4], L[:, :, 0, 5] = x * y, -(1.0 + x * x), y
+    L[:, :, 1, 3], L[:, :, 1, 4], L[:, :, 1, 5] = 1.0 + y * y, -x * y, -x
+    return L.reshape(N, -1, 6)
+
+
+def pbvs_features(X_CT: RigidTransform, X_CdT: RigidTransform) -> np.ndarray:
+    """s (6,) = [p_CdC; θu(R_CdC)] with X_CdC = X_CdT · X_CT⁻¹ (s* = 0)."""
+    X_CdC = X_CdT @ X_CT.inverse()
+    return np.concatenate([X_CdC.translation(), theta_u(X_CdC.rotation())])
+
+
+def pbvs_interaction_matrix(R_CdC) -> np.ndarray:
+    """L (6×6) with d[p_CdC; θu]/dt = L [v; ω]: [[R_CdC, 0], [0, L_ω]]."""
+    L = np.zeros((6, 6))
+    L[0:3, 0:3] = _as_matrix(R_CdC)
+    L[3:6, 3:6] = L_omega(R_CdC)
+    return L
+
+
+def pbvs_interaction_matrix_batch(R_CdC, tu) -> np.ndarray:
+    """(N, 6, 6) pbvs_interaction_matrix from a stack of R_CdC (N, 3, 3) and
+    their θu (N, 3), L_ω = I + ½[θu]× + c [θu]×² on arrays."""
+    tu = np.asarray(tu, dtype=float).reshape(-1, 3)
+    tx, ty, tz = tu.T
+    th = np.sqrt(tx * tx + ty * ty + tz * tz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.where(
+            th < 1e-4,
+            1.0 / 12.0 + th**2 / 720.0,
+            (1.0 - 0.5 * th / np.tan(0.5 * th)) / th**2,
+        )
+    S = np.zeros((len(tu), 3, 3))
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -tz, ty, -tx
+    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = tz, -ty, tx
+    L = np.zeros((len(tu), 6, 6))
+    L[:, 0:3, 0:3] = R_CdC
+    L[:, 3:6, 3:6] = I3 + 0.5 * S + c[:, None, None] * (S @ S)
+    return L

@@ -13,6 +13,17 @@ Twist orders. The matrices come from three modules, each in its own order:
 control.TWIST_SWAP: A_paper = A @ TWIST_SWAP, and then writes eq. 10 as
 printed. `stability_batch` does the same for all the samples of a run at
 once, from the batch forms of features, control and kinematics.
+
+The other servo laws (SERVO_LAWS). PBVS has a square L (features.
+pbvs_interaction_matrix), so its Π is eq. 10 with that L. IBVS has 8
+features and 6 twist components: L L̂⁺ (8×8) has rank 6 at most and is never
+positive definite, so its criterion is that of the 6 combinations e' = L̂⁺ e
+(Chaumette & Hutchinson 2006, Part I, "Stability analysis"), whose dynamics
+are ė' = −λ Π e' with the 6×6
+
+    Π_ibvs = L̂⁺ L A_d⁻¹ A⁺ Â Â_d
+
+which is L̂⁺ L when the robot's model is exact; Π > 0 is then local.
 """
 
 import math
@@ -28,7 +39,15 @@ from cdpr_drake.model.control import (
     rotation_from_quaternion_batch,
     rotation_from_theta_u_batch,
 )
-from cdpr_drake.model.features import interaction_matrix_batch, theta_u_batch
+from cdpr_drake.model.features import (
+    IBVS_INTERACTIONS,
+    SERVO_LAWS,
+    corner_features,
+    ibvs_interaction_matrix_batch,
+    interaction_matrix_batch,
+    pbvs_interaction_matrix_batch,
+    theta_u_batch,
+)
 from cdpr_drake.model.kinematics import jacobian_batch
 
 
@@ -141,6 +160,9 @@ def stability_batch(
     tau_t: float,
     signals: dict,
     taut=None,
+    law: str = "2.5d",
+    p_TQ=None,
+    ibvs_interaction: str = "current",
 ) -> tuple[np.ndarray, np.ndarray]:
     """StabilityMonitor.criterion at every sample of logged signals, at once:
     (min_eig (N,), n_taut (N,) int), with min_eig the smallest eigenvalue of
@@ -159,6 +181,13 @@ def stability_batch(
     rows (see pinv_masked). A sample whose Π is not finite (a non-finite
     pose or reading, a singular L̂_s) gives NaN, where the monitor would
     raise.
+
+    `law` (SERVO_LAWS) picks the criterion of the module docstring: "2.5d"
+    eq. 10; "pbvs" eq. 10 with PBVS's L, L̂ from θu_CdC; "ibvs" the 6×6
+    L̂⁺ L A_d⁻¹ A⁺ Â Â_d with L at the true corners (p_TQ, 4×3 in T, is
+    then needed) and L̂ the law's (ibvs_interaction, IBVS_INTERACTIONS): at
+    the logged features_ibvs (N×8) and corner_depths (N×4), at the corners
+    of X_CdT, or their mean.
     """
     p_WP = np.asarray(signals["p_WP"], dtype=float).reshape(-1, 3)
     n = len(p_WP)
@@ -188,10 +217,19 @@ def stability_batch(
     R_CdC = R_CdT @ R_CT.transpose(0, 2, 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         x_t, y_t = p_CT[:, 0] / p_CT[:, 2], p_CT[:, 1] / p_CT[:, 2]
-    L_s = interaction_matrix_batch(R_CdC, theta_u_batch(R_CdC), x_t, y_t, p_CT[:, 2])
-    # L̂_s⁻¹ from the measured features: R̂_CdC = exp([θu]×), its θu again.
-    R_hat = rotation_from_theta_u_batch(tu)
-    L_hat = interaction_matrix_batch(R_hat, theta_u_batch(R_hat), s[:, 3], s[:, 4], Z)
+    if law == "2.5d":
+        L_s = interaction_matrix_batch(
+            R_CdC, theta_u_batch(R_CdC), x_t, y_t, p_CT[:, 2]
+        )
+        # L̂_s⁻¹ from the measured features: R̂_CdC = exp([θu]×), its θu again.
+        R_hat = rotation_from_theta_u_batch(tu)
+        L_hat = interaction_matrix_batch(
+            R_hat, theta_u_batch(R_hat), s[:, 3], s[:, 4], Z
+        )
+    else:
+        L_s, L_hat = _law_interaction_matrices(
+            law, R_CdC, R_CT, p_CT, tu, signals, p_TQ, X_CdT, ibvs_interaction
+        )
     # A and Â in the paper's [v; ω] columns, slack rows zeroed.
     A = jacobian_batch(true_robot, R_WP, p_WP)[..., TWIST_SWAP_INDEX]
     A = A * taut[:, :, None]
@@ -204,6 +242,10 @@ def stability_batch(
         & np.isfinite(A).all(axis=(1, 2))
         & np.isfinite(A_hat).all(axis=(1, 2))
     )
+    if law == "ibvs":
+        return _ibvs_criterion(
+            L_s, L_hat, A, A_hat, n_taut, true_X_PC, nominal_X_PC, ok
+        )
     ok[ok] = np.linalg.det(L_hat[ok]) != 0.0
     # The other samples get harmless stand-ins, and NaN at the end.
     bad = ~ok[:, None, None]
@@ -215,6 +257,61 @@ def stability_batch(
         L_s @ A_d_inv @ pinv_masked(A, n_taut) @ A_hat @ A_d_hat @ np.linalg.inv(L_hat)
     )  # eq. 10
     ok &= np.isfinite(Pi).all(axis=(1, 2))
+    Pi[~ok] = 0.0
+    min_eig = np.linalg.eigvalsh(0.5 * (Pi + Pi.transpose(0, 2, 1)))[:, 0]
+    min_eig[~ok] = np.nan
+    return min_eig, n_taut.astype(int)
+
+
+def _law_interaction_matrices(
+    law, R_CdC, R_CT, p_CT, tu, signals, p_TQ, X_CdT, ibvs_interaction
+):
+    """(L, L̂) of stability_batch for law "pbvs" or "ibvs" (module docstring)."""
+    if law == "pbvs":
+        R_hat = rotation_from_theta_u_batch(tu)
+        return (
+            pbvs_interaction_matrix_batch(R_CdC, theta_u_batch(R_CdC)),
+            pbvs_interaction_matrix_batch(R_hat, theta_u_batch(R_hat)),
+        )
+    if law != "ibvs":
+        raise ValueError(f"law: expected one of {SERVO_LAWS}, got {law!r}")
+    if p_TQ is None:
+        raise ValueError("p_TQ: the tag's corners are needed for the IBVS Π")
+    n = len(p_CT)
+    p_CQ = np.einsum("nij,qj->nqi", R_CT, np.asarray(p_TQ, dtype=float))
+    p_CQ = p_CQ + p_CT[:, None, :]
+    Z = p_CQ[:, :, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_true = (p_CQ[:, :, 0:2] / Z[:, :, None]).reshape(n, -1)
+    L = ibvs_interaction_matrix_batch(s_true, Z)
+    if ibvs_interaction not in IBVS_INTERACTIONS:
+        raise ValueError(
+            f"ibvs_interaction: expected one of {IBVS_INTERACTIONS}, "
+            f"got {ibvs_interaction!r}"
+        )
+    L_star = None
+    if ibvs_interaction != "current":
+        s_star, Z_star = corner_features(X_CdT, p_TQ)
+        L_star = ibvs_interaction_matrix_batch(s_star[None], Z_star[None])
+    if ibvs_interaction == "desired":
+        return L, np.broadcast_to(L_star, L.shape)
+    s_hat = np.asarray(signals["features_ibvs"], dtype=float).reshape(n, -1)
+    Z_hat = np.asarray(signals["corner_depths"], dtype=float).reshape(n, -1)
+    L_hat = ibvs_interaction_matrix_batch(s_hat, Z_hat)
+    if ibvs_interaction == "mean":
+        L_hat = 0.5 * (L_hat + L_star)
+    return L, L_hat
+
+
+def _ibvs_criterion(L, L_hat, A, A_hat, n_taut, true_X_PC, nominal_X_PC, ok):
+    """stability_batch's (min_eig, n_taut) for IBVS: the symmetric part of the
+    6×6 Π = L̂⁺ L A_d⁻¹ A⁺ Â Â_d (module docstring); NaN where not finite."""
+    bad = ~ok[:, None, None]
+    L, L_hat, A, A_hat = (np.where(bad, 0.0, M) for M in (L, L_hat, A, A_hat))
+    A_d_inv = np.linalg.inv(adjoint_matrix(true_X_PC))
+    A_d_hat = adjoint_matrix(nominal_X_PC)
+    Pi = np.linalg.pinv(L_hat) @ L @ A_d_inv @ pinv_masked(A, n_taut) @ A_hat @ A_d_hat
+    ok = ok & np.isfinite(Pi).all(axis=(1, 2))
     Pi[~ok] = 0.0
     min_eig = np.linalg.eigvalsh(0.5 * (Pi + Pi.transpose(0, 2, 1)))[:, 0]
     min_eig[~ok] = np.nan
