@@ -1,5 +1,6 @@
 """The control blocks of paper Fig. 4: VisualServoLaw, Adjoint, CableJacobian
-and PoseEstimator.
+and PoseEstimator; and two servo laws that can take the VisualServoLaw's
+place, IbvsLaw and PbvsLaw (the scenario's servo.law).
 
 Twist order. Every twist on a port is a Drake spatial velocity [ω; v]. The
 paper's (and ViSP's) [v; ω] appears only inside VisualServoLaw, which computes
@@ -22,7 +23,12 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 
-from cdpr_drake.common.errors import ConfigError, non_negative_number, positive_number
+from cdpr_drake.common.errors import (
+    ConfigError,
+    non_negative_number,
+    one_of,
+    positive_number,
+)
 from cdpr_drake.model.control import (
     TWIST_SWAP,
     AdaptiveGain,
@@ -33,7 +39,13 @@ from cdpr_drake.model.control import (
     rotation_rows_from_quaternion,
     se3_exp_scalar,
 )
-from cdpr_drake.model.features import drake_twist, interaction_matrix_inverse
+from cdpr_drake.model.features import (
+    IBVS_INTERACTIONS,
+    drake_twist,
+    ibvs_interaction_matrix,
+    interaction_matrix_inverse,
+    theta_u,
+)
 from cdpr_drake.model.kinematics import jacobian
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
@@ -138,6 +150,194 @@ class VisualServoLaw(DiscreteLeafSystem):
                 self.theta_u_CdC_input.Eval(context),
             )
         )
+
+
+class _SampledLaw(DiscreteLeafSystem):
+    """What IbvsLaw and PbvsLaw share with the VisualServoLaw: the period and
+    offset of the updates, the gain λ or λ(‖e‖), the twist held in discrete
+    state (output V_C_C, no direct feedthrough) and zero while the target is
+    not visible. A subclass declares its feature inputs and `camera_twist`."""
+
+    def __init__(self, period, lambda_gain, adaptive, offset):
+        super().__init__()
+        self._period = positive_number(period, "period")
+        self._offset = non_negative_number(offset, "offset")
+        self._lambda = positive_number(lambda_gain, "lambda_gain")
+        if adaptive is not None:
+            adaptive.validate()
+            adaptive = dataclasses.replace(adaptive)  # a copy: no later edits
+        self._adaptive = adaptive
+        self.visible_input = self.DeclareVectorInputPort("visible", 1)
+        self._V_index = self.DeclareDiscreteState(6)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period, offset_sec=self._offset, update=self._update
+        )
+        self.V_C_C_output = self.DeclareStateOutputPort("V_C_C", self._V_index)
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    def gain(self, e_norm: float) -> float:
+        """λ for an error of norm e_norm."""
+        if self._adaptive is None:
+            return self._lambda
+        return self._adaptive(e_norm)
+
+    def _twist_from_inputs(self, context) -> np.ndarray:
+        raise NotImplementedError
+
+    def _update(self, context, discrete_state):
+        V = discrete_state.get_mutable_vector(self._V_index)
+        if self.visible_input.Eval(context)[0] < 0.5:
+            V.SetZero()
+            return
+        V.set_value(self._twist_from_inputs(context))
+
+
+class IbvsLaw(_SampledLaw):
+    """Image-based visual servoing on the tag's four corners (Chaumette &
+    Hutchinson, "Visual servo control, Part I", 2006). Discrete, period
+    `period`.
+
+    Input ports:
+      features_ibvs (8): s = [x_1, y_1, …, x_4, y_4], the corners'
+        normalised image coordinates (FeatureExtraction with law "ibvs").
+      corner_depths (4): Z_i, the corners' depths in C from the tag's pose
+        estimate (PnP), m.
+      visible (1): 1.0 if the target was detected, else 0.0.
+    Output port:
+      V_C_C (6): commanded camera twist [ω; v] in C (Drake order), held.
+
+    At each update, with e = s − s* and L̂ (8×6) the stacked point
+    interaction matrices (features.ibvs_interaction_matrix),
+
+      v_c = −λ L̂⁺ e               ([v; ω], L̂⁺ the pseudo-inverse)
+      V_C_C = [ω; v] of v_c
+
+    where L̂ is, by `interaction` (IBVS_INTERACTIONS):
+      "desired": L(s*, Z*) at the goal, constant (depths_desired Z* needed);
+      "current": L(s, Z) at the current features and the depths of the
+                 tag's pose estimate (from E1's start this one falls into a
+                 local minimum, the camera turned 93° from its goal);
+      "mean":    ½ (L(s, Z) + L(s*, Z*)) (depths_desired needed).
+
+    λ, `adaptive`, `offset`, the hold and the zero output while the target
+    is not visible are as the VisualServoLaw's.
+    """
+
+    def __init__(
+        self,
+        period: float,
+        lambda_gain: float,
+        s_desired,
+        adaptive: AdaptiveGain | None = None,
+        offset: float = 0.0,
+        *,
+        interaction: str = "desired",
+        depths_desired=None,
+    ):
+        super().__init__(period, lambda_gain, adaptive, offset)
+        s_star = np.asarray(s_desired, dtype=float)
+        if s_star.shape != (8,) or not np.all(np.isfinite(s_star)):
+            raise ConfigError(
+                f"s_desired: expected 8 finite numbers (4 corners' x, y), got "
+                f"{np.shape(s_desired)}"
+            )
+        self._s_desired = s_star
+        self._interaction = one_of(interaction, IBVS_INTERACTIONS, "interaction")
+        self._L_desired = None
+        if interaction != "current":
+            Z_star = np.asarray(
+                depths_desired if depths_desired is not None else [], dtype=float
+            )
+            if Z_star.shape != (4,) or not np.all(Z_star > 0.0):
+                raise ConfigError(
+                    f"depths_desired: expected 4 positive depths (m) for "
+                    f"interaction {interaction!r}, got {np.shape(Z_star)}"
+                )
+            self._L_desired = ibvs_interaction_matrix(s_star, Z_star)
+        self.features_input = self.DeclareVectorInputPort("features_ibvs", 8)
+        self.corner_depths_input = self.DeclareVectorInputPort("corner_depths", 4)
+
+    @property
+    def s_desired(self) -> np.ndarray:
+        return self._s_desired.copy()
+
+    @property
+    def interaction(self) -> str:
+        return self._interaction
+
+    def camera_twist(self, s, Z) -> np.ndarray:
+        """V_C_C ([ω; v], Drake order) for the corners s (8) at depths Z (4)."""
+        e = np.asarray(s, dtype=float) - self._s_desired
+        if self._interaction == "desired":
+            L_hat = self._L_desired
+        elif self._interaction == "mean":
+            L_hat = 0.5 * (ibvs_interaction_matrix(s, Z) + self._L_desired)
+        else:
+            L_hat = ibvs_interaction_matrix(s, Z)
+        lam = self.gain(math.sqrt(float(e @ e)))
+        v_c = -lam * (np.linalg.pinv(L_hat) @ e)  # [v; ω]
+        return drake_twist(v_c)
+
+    def _twist_from_inputs(self, context):
+        return self.camera_twist(
+            self.features_input.Eval(context), self.corner_depths_input.Eval(context)
+        )
+
+
+class PbvsLaw(_SampledLaw):
+    """Position-based visual servoing (Chaumette & Hutchinson 2006, Part I,
+    the form with s = [p_CdC; θu]). Discrete, period `period`.
+
+    Input ports:
+      X_CT (abstract RigidTransform): the tag's pose in the camera, as
+        estimated (FeatureExtraction's PnP).
+      visible (1): 1.0 if the target was detected, else 0.0.
+    Output port:
+      V_C_C (6): commanded camera twist [ω; v] in C (Drake order), held.
+
+    At each update, with X_CdC = X_CdT · X_CT⁻¹ (X_CdT the desired tag pose),
+    e = s = [p_CdC; θu(R_CdC)] (s* = 0) and L = [[R_CdC, 0], [0, L_ω]]
+    (features.pbvs_interaction_matrix), v_c = −λ L⁻¹ e, which is
+
+      v = −λ R_CdCᵀ p_CdC,   ω = −λ θu     (L_ω θu = θu)
+
+    so the camera's origin goes to its goal on a straight line in Cd (and
+    in W). λ, `adaptive`, `offset`, the hold and the zero output while the
+    target is not visible are as the VisualServoLaw's.
+    """
+
+    def __init__(
+        self,
+        period: float,
+        lambda_gain: float,
+        X_CdT: RigidTransform,
+        adaptive: AdaptiveGain | None = None,
+        offset: float = 0.0,
+    ):
+        super().__init__(period, lambda_gain, adaptive, offset)
+        self._X_CdT = rigid_transform(X_CdT, "X_CdT")
+        self.X_CT_input = self.DeclareAbstractInputPort(
+            "X_CT", AbstractValue.Make(RigidTransform())
+        )
+
+    @property
+    def X_CdT(self) -> RigidTransform:
+        return self._X_CdT
+
+    def camera_twist(self, X_CT: RigidTransform) -> np.ndarray:
+        """V_C_C ([ω; v], Drake order) for the tag's pose X_CT."""
+        X_CdC = self._X_CdT @ X_CT.inverse()
+        p_CdC = X_CdC.translation()
+        R_CdC = X_CdC.rotation().matrix()
+        tu = theta_u(R_CdC)
+        lam = self.gain(math.sqrt(float(p_CdC @ p_CdC + tu @ tu)))
+        return np.concatenate([-lam * tu, -lam * (R_CdC.T @ p_CdC)])  # [ω; v]
+
+    def _twist_from_inputs(self, context):
+        return self.camera_twist(self.X_CT_input.Eval(context))
 
 
 class Adjoint(DiscreteLeafSystem):

@@ -1,5 +1,6 @@
 """The FeatureExtraction block of the paper's Fig. 4: AprilTag detection,
-PnP, and the 2½D features (cdpr_drake.model.features)."""
+PnP, and the 2½D features (cdpr_drake.model.features), plus the features of
+the IBVS or PBVS law when one of them is chosen."""
 
 import cv2
 import numpy as np
@@ -7,9 +8,14 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import ImageRgba8U
 
-from cdpr_drake.common.errors import ConfigError, non_negative_number
+from cdpr_drake.common.errors import ConfigError, non_negative_number, one_of
 from cdpr_drake.model.camera import CameraConfig
-from cdpr_drake.model.features import features_with_rotation
+from cdpr_drake.model.features import (
+    SERVO_LAWS,
+    corner_features,
+    features_with_rotation,
+    normalised_points,
+)
 from cdpr_drake.model.tag import tag_corners_T, tag_dictionary
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
@@ -72,6 +78,8 @@ _S, _Z, _TU, _O, _VIS, _X = (
     slice(12, 13),
     slice(13, 25),
 )
+# With law "ibvs", after those: the corners' x, y (8) and depths (4).
+_CORNERS, _DEPTHS = slice(25, 33), slice(33, 37)
 
 
 class FeatureExtraction(DiscreteLeafSystem):
@@ -89,7 +97,13 @@ class FeatureExtraction(DiscreteLeafSystem):
       theta_u_CdC (3): θu of R_CdC
       image_point (2): (x_o, y_o), normalised
       visible (1): 1.0 if the tag was found in the last frame, else 0.0
-      X_CT (abstract RigidTransform): the tag pose in the camera
+      X_CT (abstract RigidTransform): the tag pose in the camera (the PBVS
+        law's input)
+    and, by `law` (the servo law these features are for, SERVO_LAWS):
+      "ibvs": features_ibvs (8), [x_1, y_1, …, x_4, y_4], the measured
+        corners by K⁻¹ (features.normalised_points), in ArUco's order;
+        corner_depths (4), the corners' depths in C by the PnP pose.
+      "pbvs": features_pbvs (6), [p_CdC; θu(R_CdC)] (s* = 0), for the logs.
 
     Rate: periodic, at the camera period (and at initialisation), `offset`
     seconds after the camera's exposures (processing latency; assembly/closed_loop.py
@@ -103,10 +117,15 @@ class FeatureExtraction(DiscreteLeafSystem):
     """
 
     def __init__(
-        self, config: CameraConfig, source: str | None = None, offset: float = 0.0
+        self,
+        config: CameraConfig,
+        source: str | None = None,
+        offset: float = 0.0,
+        law: str = "2.5d",
     ):
         super().__init__()
         offset = non_negative_number(offset, "offset")
+        self.law = one_of(law, SERVO_LAWS, "law")
         config.validate()
         if source is None:
             source = "image" if config.mode == "rendered" else "corners"
@@ -146,6 +165,19 @@ class FeatureExtraction(DiscreteLeafSystem):
             self._calc_X_CT,
             ticket,
         )
+        self.features_ibvs_output = self.corner_depths_output = None
+        self.features_pbvs_output = None
+        if self.law == "ibvs":
+            self.features_ibvs_output = self._declare_slice(
+                "features_ibvs", _CORNERS, ticket
+            )
+            self.corner_depths_output = self._declare_slice(
+                "corner_depths", _DEPTHS, ticket
+            )
+        elif self.law == "pbvs":
+            self.features_pbvs_output = self.DeclareVectorOutputPort(
+                "features_pbvs", 6, self._calc_features_pbvs, ticket
+            )
         self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, offset, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
 
@@ -157,14 +189,39 @@ class FeatureExtraction(DiscreteLeafSystem):
 
         return self.DeclareVectorOutputPort(name, size, calc, ticket)
 
-    def _state_vector(self, X_CT: RigidTransform, visible: float) -> np.ndarray:
+    @property
+    def X_CdT(self) -> RigidTransform:
+        """The desired tag pose the features are computed against."""
+        return self._X_CdT
+
+    @property
+    def p_TQ(self) -> np.ndarray:
+        """The tag's corners (4×3, in T, ArUco's order): the PnP's object
+        points and IBVS's points."""
+        return self._p_TQ.copy()
+
+    def _state_vector(
+        self, X_CT: RigidTransform, visible: float, corners_px=None
+    ) -> np.ndarray:
         s, Z, _, _, tu = features_with_rotation(X_CT, self._X_CdT)
         s = s.tolist()
         # One array from floats: np.concatenate of six pieces cost
         # more than the features.
-        return np.array(
-            [*s, Z, *tu, s[3], s[4], visible, *X_CT.GetAsMatrix34().ravel().tolist()]
-        )
+        values = [
+            *s,
+            Z,
+            *tu,
+            s[3],
+            s[4],
+            visible,
+            *X_CT.GetAsMatrix34().ravel().tolist(),
+        ]
+        if self.law == "ibvs":
+            xy, Z_Q = corner_features(X_CT, self._p_TQ)
+            if corners_px is not None:  # measured; else the pose's projection
+                xy = normalised_points(corners_px, self._K)
+            values += [*xy.tolist(), *Z_Q.tolist()]
+        return np.array(values)
 
     def corners(self, context):
         """The tag corners (4×2 px) in the current input, or None."""
@@ -185,7 +242,11 @@ class FeatureExtraction(DiscreteLeafSystem):
         if X_CT is None or X_CT.translation()[2] <= 0.0:
             x.SetAtIndex(_VIS.start, 0.0)  # hold the rest
             return
-        x.SetFromVector(self._state_vector(X_CT, 1.0))
+        x.SetFromVector(self._state_vector(X_CT, 1.0, corners))
+
+    def _calc_features_pbvs(self, context, output):
+        x = context.get_discrete_state(self._state).value()
+        output.SetFromVector(np.concatenate([x[_S][0:3], x[_TU]]))
 
     def _calc_X_CT(self, context, output):
         X = context.get_discrete_state(self._state).value()[_X].reshape(3, 4)
