@@ -43,6 +43,12 @@ def add_all(sub) -> None:
     p.add_argument("--no-tca", dest="tca", action="store_false")
     _add_tension_management(p)
     p.add_argument(
+        "--law",
+        choices=["2.5d", "ibvs", "pbvs"],
+        default=None,
+        help="the servo law: the paper's 2.5D, IBVS on the corners, or PBVS",
+    )
+    p.add_argument(
         "--set",
         action="append",
         default=[],
@@ -252,6 +258,8 @@ def scenario_from_args(args):
     from cdpr_drake.model.scenario import tension_management_overrides
 
     overrides += tension_management_overrides(args.tension_management)
+    if getattr(args, "law", None) is not None:
+        overrides.append(f"servo.law={args.law}")
     if args.no_record:
         overrides.append("record=false")
     return load_scenario(source, overrides)

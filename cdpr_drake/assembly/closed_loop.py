@@ -302,6 +302,15 @@ SIGNALS = {
 }
 
 
+# The features of the IBVS and PBVS laws: exported and logged beside SIGNALS
+# only where servo.law is that law.
+LAW_SIGNALS = {
+    "features_ibvs": ("ibvs: the 4 corners' [x_i, y_i], normalised", "1"),
+    "corner_depths": ("ibvs: the 4 corners' depths in C (the PnP pose)", "m"),
+    "features_pbvs": ("pbvs: [p_CdC; θu_CdC], the goal s* = 0", "m, rad"),
+}
+
+
 # The signals of signals.npz, in the order they are logged.
 LOGGED_SIGNALS = (
     "cable_length",
@@ -319,6 +328,9 @@ LOGGED_SIGNALS = (
     "image_point",
     "target_visible",
     "tension_desired",
+    "features_ibvs",
+    "corner_depths",
+    "features_pbvs",
 )
 
 
@@ -329,7 +341,8 @@ def signal_ports(
     tension: TensionManagement,
 ) -> dict:
     """The output ports of the SIGNALS, by name, from the parts of Fig. 4
-    (tension_desired only with a TDA)."""
+    (tension_desired only with a TDA, the features of the IBVS or PBVS law
+    only with that law)."""
     plant, features = robot.plant, camera.feature_extraction
     ports = {
         "X_WP": plant.X_WP_output,
@@ -356,6 +369,9 @@ def signal_ports(
     }
     if tension.tda is not None:
         ports["tension_desired"] = tension.tda.tension_desired_output
+    for name in LAW_SIGNALS:
+        if features.HasOutputPort(name):
+            ports[name] = features.GetOutputPort(name)
     return ports
 
 

@@ -13,8 +13,9 @@ ports, or put its own system in the place of one of them.
                              FeatureExtraction (+ the rendered camera's video)
     add_feature_extraction   the camera faults and FeatureExtraction behind any
                              camera's corners or image
-    add_servo_loop           VisualServoLaw, Adjoint, CableJacobian,
-                             PoseEstimator
+    add_servo_loop           the servo law of servo.law (VisualServoLaw,
+                             IbvsLaw or PbvsLaw, named "VisualServoLaw"),
+                             Adjoint, CableJacobian, PoseEstimator
     add_tension_management   the TCA, or the TDA and its length correction,
                              and the adder of their δl̇ to the VS command
     insert_faults            one place's fault system between two blocks,
@@ -34,12 +35,15 @@ from pydrake.systems.primitives import Adder, LogVectorOutput, VectorLogSink
 from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.camera import CameraConfig, pose_config
 from cdpr_drake.model.faults import CAMERA_KINDS, SENSOR_KINDS, WINCH_KINDS
+from cdpr_drake.model.features import corner_features
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.model.scenario import Models, Scenario
 from cdpr_drake.systems.camera import GeometricCamera, add_rendered_camera
 from cdpr_drake.systems.control import (
     Adjoint,
     CableJacobian,
+    IbvsLaw,
+    PbvsLaw,
     PoseEstimator,
     VisualServoLaw,
 )
@@ -236,11 +240,12 @@ def add_feature_extraction(
     ("FeatureExtraction") behind a camera's output ports: (corners_px,
     visible) of a corners camera, or (rgb_image,) of a rendered one. It reads
     them with the nominal camera, latency/2 after each frame (the Timing of
-    closed_loop.py).
+    closed_loop.py), and adds the features of the scenario's servo.law.
 
     Returns CameraParts (camera None). Left for the caller: every output of
     the FeatureExtraction (features, depth, theta_u_CdC, image_point,
-    visible, X_CT)."""
+    visible, X_CT; features_ibvs and corner_depths with servo.law "ibvs",
+    features_pbvs with "pbvs")."""
     true_camera, nominal_camera = camera_configs(scenario, models)
     ports, faults = insert_faults(
         builder,
@@ -253,7 +258,12 @@ def add_feature_extraction(
     source = "image" if len(ports) == 1 else "corners"
     features = builder.AddNamedSystem(
         "FeatureExtraction",
-        FeatureExtraction(nominal_camera, source=source, offset=scenario.latency_s / 2),
+        FeatureExtraction(
+            nominal_camera,
+            source=source,
+            offset=scenario.latency_s / 2,
+            law=scenario.servo.law,
+        ),
     )
     if source == "image":
         builder.Connect(ports[0], features.rgb_image_input)
@@ -311,13 +321,55 @@ def add_camera(
 
 # --- the controller ----------------------------------------------------------------
 
-# The FeatureExtraction outputs a servo law may read, by input port name.
-LAW_INPUTS = ("features", "depth", "theta_u_CdC", "visible")
+# The FeatureExtraction outputs a servo law may read, by input port name
+# (features_ibvs and corner_depths only with servo.law "ibvs").
+LAW_INPUTS = (
+    "features",
+    "depth",
+    "theta_u_CdC",
+    "visible",
+    "X_CT",
+    "features_ibvs",
+    "corner_depths",
+)
+
+
+def make_servo_law(
+    scenario: Scenario, feature_extraction: FeatureExtraction, s_desired
+) -> LeafSystem:
+    """The servo law of scenario.servo.law, at the control period, updating
+    `latency` after each frame, with the scenario's λ or adaptive gain:
+
+        "2.5d"  VisualServoLaw (eq. 2), s* = s_desired (6)
+        "ibvs"  IbvsLaw, s* the corners of the tag at the feature
+                extraction's desired pose X_CdT (features.corner_features),
+                L̂ by servo.ibvs_interaction
+        "pbvs"  PbvsLaw, towards the feature extraction's X_CdT
+    """
+    T, latency = scenario.control_period, scenario.latency_s
+    gain = (T, scenario.lambda_gain)
+    law = scenario.servo.law
+    if law == "ibvs":
+        s_star, Z_star = corner_features(
+            feature_extraction.X_CdT, feature_extraction.p_TQ
+        )
+        return IbvsLaw(
+            *gain,
+            s_star,
+            scenario.adaptive,
+            offset=latency,
+            interaction=scenario.servo.ibvs_interaction,
+            depths_desired=Z_star,
+        )
+    if law == "pbvs":
+        X_CdT = feature_extraction.X_CdT
+        return PbvsLaw(*gain, X_CdT, scenario.adaptive, offset=latency)
+    return VisualServoLaw(*gain, s_desired, scenario.adaptive, offset=latency)
 
 
 @dataclasses.dataclass
 class ServoLoop:
-    """What add_servo_loop added: the 2½D VS law and what turns its camera
+    """What add_servo_loop added: the servo law and what turns its camera
     twist into cable velocities and a pose estimate."""
 
     law: LeafSystem
@@ -342,25 +394,25 @@ def add_servo_loop(
     law: LeafSystem | None = None,
 ) -> ServoLoop:
     """Adds the controller of Fig. 4 behind `feature_extraction`:
-    "VisualServoLaw" (eq. 2, s* = s_desired, latency after each frame),
-    "Adjoint" (the nominal camera mount), "CableJacobian" (the nominal
-    robot) and "PoseEstimator" (starting at X_WP0_hat, the scenario's
-    initial pose if None; with correction inputs if with_correction).
+    "VisualServoLaw" (the law of servo.law, make_servo_law: eq. 2 with
+    s* = s_desired, or IBVS, or PBVS; latency after each frame), "Adjoint"
+    (the nominal camera mount), "CableJacobian" (the nominal robot) and
+    "PoseEstimator" (starting at X_WP0_hat, the scenario's initial pose if
+    None; with correction inputs if with_correction).
 
     `law` puts a system of the caller's in the place of the VisualServoLaw
     (it is given that name): the FeatureExtraction outputs named as its
-    input ports (features, depth, theta_u_CdC, visible) are connected, and
-    its output port "V_C_C" (6, the camera twist [ω; v] in C) drives the
-    rest.
+    input ports (LAW_INPUTS: features, depth, theta_u_CdC, visible, X_CT,
+    and features_ibvs, corner_depths where servo.law is "ibvs") are
+    connected, and its output port "V_C_C" (6, the camera twist [ω; v] in
+    C) drives the rest.
 
     Returns a ServoLoop. Left for the caller: cable_velocity_output (to the
     winches, with the tension management's correction) and, with
     with_correction, the estimator's correction inputs."""
     T, latency = scenario.control_period, scenario.latency_s
     if law is None:
-        law = VisualServoLaw(
-            T, scenario.lambda_gain, s_desired, scenario.adaptive, offset=latency
-        )
+        law = make_servo_law(scenario, feature_extraction, s_desired)
     elif not law.HasOutputPort("V_C_C"):
         raise ConfigError(
             "law: expected a system with an output port 'V_C_C' (the camera "
@@ -379,6 +431,12 @@ def add_servo_loop(
     )
     for name in LAW_INPUTS:
         if law.HasInputPort(name):
+            if not feature_extraction.HasOutputPort(name):
+                raise ConfigError(
+                    f"law: its input {name!r} is a feature of another servo law "
+                    f"than servo.law {scenario.servo.law!r} (set servo.law to "
+                    f"the one whose features it reads)"
+                )
             builder.Connect(
                 feature_extraction.GetOutputPort(name), law.GetInputPort(name)
             )

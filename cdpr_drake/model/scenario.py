@@ -38,6 +38,7 @@ from cdpr_drake.model.camera import (
 )
 from cdpr_drake.model.control import AdaptiveGain
 from cdpr_drake.model.faults import FaultConfig, validate_faults
+from cdpr_drake.model.features import IBVS_INTERACTIONS, SERVO_LAWS
 from cdpr_drake.model.kinematics import cable_lengths, static_tensions
 from cdpr_drake.model.robot import Robot, load_robot
 from cdpr_drake.model.tda import tension_distribution
@@ -148,6 +149,26 @@ class ModelErrorConfig:
 
 
 @dataclasses.dataclass
+class ServoConfig:
+    """The servo law in the VisualServoLaw's place, and so the features the
+    FeatureExtraction adds for it: "2.5d" the paper's eq. 2 (the default),
+    "ibvs" image-based on the tag's four corners, "pbvs" position-based on
+    the camera's pose in the desired camera frame (systems.control)."""
+
+    law: str = "2.5d"
+    # IBVS's L̂: at the goal (the default: from E1's start, L̂ at the current
+    # features leads IBVS into a local minimum), the current features, or
+    # their mean.
+    ibvs_interaction: str = "desired"
+
+    def validate(self, where: str = "servo") -> None:
+        """Refuses a law that is not one of SERVO_LAWS, or an IBVS L̂ that is
+        not one of IBVS_INTERACTIONS, naming the field."""
+        one_of(self.law, SERVO_LAWS, f"{where}.law")
+        one_of(self.ibvs_interaction, IBVS_INTERACTIONS, f"{where}.ibvs_interaction")
+
+
+@dataclasses.dataclass
 class EndConfig:
     """When a run ends (besides its duration)."""
 
@@ -187,6 +208,8 @@ class Scenario:
     # From the camera's exposure to the command (assembly/closed_loop.py, "Timing").
     latency_s: float = 0.002
     adaptive: AdaptiveGain | None = None
+    # The servo law: the paper's 2½D (eq. 2), IBVS or PBVS.
+    servo: ServoConfig = dataclasses.field(default_factory=ServoConfig)
     # "tca": eq. 11 (off if tca.enabled is false, which is then "none");
     # "tda": the TDA-based length correction of `tda`; "none": VS alone.
     tension_management: str = "tca"
@@ -284,6 +307,7 @@ class Scenario:
         non_negative_number(self.latency_s, "latency_s")
         if self.adaptive is not None:
             self.adaptive.validate("adaptive")
+        self.servo.validate("servo")
         one_of(self.tension_management, TENSION_MANAGEMENT, "tension_management")
         self.tca.validate("tca")
         self.tda.validate("tda")

@@ -8,9 +8,11 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from cdpr_drake.assembly.closed_loop import Handles, make_diagram, settled_state
+from cdpr_drake.model.features import corner_features
 from cdpr_drake.model.kinematics import GRAVITY_W
 from cdpr_drake.model.scenario import Models, Scenario, make_models
 from cdpr_drake.model.stability import stability_batch
+from cdpr_drake.model.tag import tag_corners_T
 from cdpr_drake.simulation.harness import (
     FailureChecks,
     RunEnding,
@@ -75,8 +77,15 @@ class _Ending(RunEnding):
 
 def stability_signals(models: Models, scenario: Scenario, signals: dict, **kw):
     """(min_eig (N,), n_taut (N,)) of Π at every logged sample:
-    stability.stability_batch with the scenario's camera and τ_t."""
+    stability.stability_batch with the scenario's camera, τ_t and servo law
+    (for IBVS the 6×6 L̂⁺ L A_d⁻¹ A⁺ Â Â_d)."""
     camera = scenario.camera
+    if scenario.servo.law != "2.5d":
+        kw.update(
+            law=scenario.servo.law,
+            p_TQ=tag_corners_T(camera.tag_size_m),
+            ibvs_interaction=scenario.servo.ibvs_interaction,
+        )
     return stability_batch(
         models.true_robot,
         models.nominal_robot,
@@ -93,16 +102,21 @@ def stability_signals(models: Models, scenario: Scenario, signals: dict, **kw):
 def derive_signals(handles: Handles, signals: dict) -> None:
     """Adds to the logged signals of an E-type run (in place) the ones
     computed from them: the visibility as booleans, the depth as a vector,
-    stability_min_eig and n_taut (eq. 10, as StabilityMonitor) and
-    features_desired. Π is computed after the run from the logs in one
-    vectorised pass (stability.stability_batch): it feeds nothing in the
-    loop, and an online monitor would slow every control period."""
+    stability_min_eig and n_taut (eq. 10, as StabilityMonitor; the servo
+    law's Π) and features_desired (the 2½D s*, whatever the law; with IBVS
+    also features_ibvs_desired, the corners' s*). Π is computed after the
+    run from the logs in one vectorised pass (stability.stability_batch): it
+    feeds nothing in the loop, and an online monitor would slow every
+    control period."""
     signals["target_visible"] = signals["target_visible"][:, 0] > 0.5
     signals["depth"] = signals["depth"][:, 0]
     signals["stability_min_eig"], signals["n_taut"] = stability_signals(
         handles.models, handles.scenario, signals
     )
     signals["features_desired"] = np.asarray(handles.s_desired)
+    if "features_ibvs" in signals:
+        fe = handles.feature_extraction
+        signals["features_ibvs_desired"] = corner_features(fe.X_CdT, fe.p_TQ)[0]
 
 
 def logged_signals(handles: Handles, root_context) -> dict:

@@ -29,6 +29,7 @@ from cdpr_drake.model.features import theta_u
 from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg
 from cdpr_drake.model.robot import Robot, RobotConfig, TensionSensorConfig, WinchConfig
 from cdpr_drake.model.stability import stability_batch, taut_cables
+from cdpr_drake.model.tag import tag_corners_T
 from cdpr_drake.simulation.run_dir import read_run
 
 METRICS_FILE = "metrics.json"
@@ -85,7 +86,10 @@ def stability_from_logs(meta: dict, signals: dict) -> tuple[np.ndarray, np.ndarr
     pose. Rows of cables whose measured tension is below τ_t, or not finite,
     are removed from A and Â (Sec. III; taut_cables).
 
-    The signals must hold depth and theta_u_CdC, which every run logs."""
+    The signals must hold depth and theta_u_CdC, which every run logs. The
+    criterion is the scenario's servo law's (servo.law; "2.5d" where
+    meta.json has none): for IBVS the 6×6 L̂⁺ L A_d⁻¹ A⁺ Â Â_d from the
+    logged features_ibvs and corner_depths."""
     missing = [k for k in ("depth", "theta_u_CdC") if k not in signals]
     if missing:
         raise ValueError(
@@ -95,6 +99,13 @@ def stability_from_logs(meta: dict, signals: dict) -> tuple[np.ndarray, np.ndarr
     scenario = meta["scenario"]
     tau_t = float(scenario["tca"]["tau_threshold_N"])
     nominal_X_PC, true_X_PC = camera_mounts(meta)
+    servo = scenario.get("servo", {})
+    law = servo.get("law", "2.5d")
+    kw = {}
+    if law != "2.5d":
+        size = float(scenario["camera"]["tag_size_m"])
+        interaction = servo.get("ibvs_interaction", "desired")
+        kw = dict(law=law, p_TQ=tag_corners_T(size), ibvs_interaction=interaction)
     return stability_batch(
         robot_from_meta(meta["robot"]),
         robot_from_meta(meta["nominal_robot"]),
@@ -105,6 +116,7 @@ def stability_from_logs(meta: dict, signals: dict) -> tuple[np.ndarray, np.ndarr
         tau_t,
         signals,
         taut=taut_cables(signals["tension_measured"], tau_t),
+        **kw,
     )
 
 
