@@ -87,9 +87,17 @@ def _describe(schema) -> str:
         return "a string"
     if origin is list or schema is np.ndarray:
         return "a list"
-    if dataclasses.is_dataclass(schema):
+    if dataclasses.is_dataclass(schema) or origin is dict:
         return "a mapping"
+    if schema is type(None):
+        return "null"
+    if isinstance(schema, type):  # a Drake class in a union: a tagged mapping
+        return f"!{schema.__name__}"
     return str(schema)
+
+
+def _describe_value(value) -> str:
+    return "a mapping" if isinstance(value, dict) else "a list"
 
 
 def diagnose(schema, value, where: str) -> str | None:
@@ -99,19 +107,45 @@ def diagnose(schema, value, where: str) -> str | None:
     if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
             return None
+        expected = [_describe(a) for a in args]
+        tag = value.get("_tag") if isinstance(value, dict) else None
+        if tag is not None:  # a tagged mapping: the member of that name
+            for arg in args:
+                if isinstance(arg, type) and tag == f"!{arg.__name__}":
+                    return diagnose(arg, value, where)
+            tags = [d for d in expected if d.startswith("!")]
+            return f"{where}: tag {tag} is not allowed here; expected one of {tags}"
+        if isinstance(value, dict | list):
+            # Drake reads an untagged mapping or list as the first member.
+            first = next(a for a in args if a is not type(None))
+            problem = diagnose(first, value, where)
+            if problem is None or _describe(first) == _describe_value(value):
+                return problem
+            return f"{where}: expected one of {expected}, got {value!r}"
         for arg in args:
             if arg is not type(None) and diagnose(arg, value, where) is None:
                 return None
-        return f"{where}: expected one of {[_describe(a) for a in args]}"
-    if dataclasses.is_dataclass(schema):
+        return f"{where}: expected one of {expected}, got {value!r}"
+    # A dataclass, or a Drake class bound with DefAttributesUsingSerialize.
+    drake_fields = getattr(schema, "__fields__", None)
+    if dataclasses.is_dataclass(schema) or (
+        isinstance(schema, type) and drake_fields is not None
+    ):
         if not isinstance(value, dict):
             return f"{where}: expected a mapping, got {value!r}"
-        fields = {f.name: f for f in dataclasses.fields(schema)}
+        tag = value.get("_tag", f"!{schema.__name__}")
+        if tag != f"!{schema.__name__}":
+            return f"{where}: tag {tag} is not allowed here; expected a mapping"
+        if dataclasses.is_dataclass(schema):
+            fields = typing.get_type_hints(schema)
+        else:
+            fields = {f.name: f.type for f in drake_fields}
         for key, item in value.items():
+            if key == "_tag":  # the union's member, chosen by its tag
+                continue
             if key not in fields:
                 return f"{where}.{key}: unknown key; expected one of {sorted(fields)}"
-            hints = typing.get_type_hints(schema)
-            problem = diagnose(hints[key], item, f"{where}.{key}")
+            problem = diagnose(fields[key], item, f"{where}.{key}")
             if problem:
                 return problem
         return None

@@ -355,3 +355,30 @@ def test_only_the_predefined_entities_are_read(tmp_path):
     assert root.get("a") == "&éé<" and root.text == "&d;\"'>"
     path.write_text('<!DOCTYPE r SYSTEM "r.dtd"><r><c a="x&b;"/></r>')
     assert _refused(lambda: parse_xml(path, "caspr")).endswith("found &b;")
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        (
+            "model_errors.cable_EA_scale=!Gaussian {mean: 1, std: 2}",
+            "scenario.model_errors.cable_EA_scale.std: unknown key",
+        ),
+        (
+            "model_errors.cable_EA_scale=!UniformDiscrete {values: [1, x]}",
+            "scenario.model_errors.cable_EA_scale.values[1]: expected a number",
+        ),
+        (
+            "model_errors.cable_EA_scale={mean: 1, stddev: 2}",
+            "scenario.model_errors.cable_EA_scale: expected one of ['a number', "
+            "'!Deterministic', '!Gaussian', '!Uniform', '!UniformDiscrete'], got",
+        ),
+        ("tca=!Gaussian {mean: 1}", "scenario.tca: tag !Gaussian is not allowed"),
+        ("simulator.max_step_size=x", "scenario.simulator.max_step_size: expected"),
+        ("simulator.bogus=1", "scenario.simulator.bogus: unknown key"),
+        ("adaptive={bogus: 1}", "scenario.adaptive.bogus: unknown key"),
+        ("faults=[{kind: cable_break, cable: x}]", "['a whole number', 'null'], got"),
+    ],
+)
+def test_a_tagged_value_is_checked_against_its_own_schema(override, message):
+    assert message in _refused(lambda: load_scenario("E4", [override]))
