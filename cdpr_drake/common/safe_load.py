@@ -34,8 +34,8 @@ import yaml
 from cdpr_drake.common.errors import ConfigError
 
 # The largest YAML input file: the biggest shipped file is under 3 KiB, and
-# every YAML file is read whole into memory and parsed twice.
-MAX_YAML_BYTES = 256 * 1024
+# Drake parses a file twice, in pure Python, so that a large one is slow.
+MAX_YAML_BYTES = 64 * 1024
 
 # The largest XML input file: CASPR's robot models are tens of KiB.
 MAX_XML_BYTES = 4 * 1024 * 1024
@@ -242,6 +242,8 @@ class _Node:
         self.height = max(self.height, height + 1)
 
 
+# libyaml's parser when PyYAML has it: the same events, in C.
+_EVENT_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _NODE_EVENTS = (
     yaml.ScalarEvent,
     yaml.AliasEvent,
@@ -288,7 +290,7 @@ def check_yaml(text: str, where: str, tags=frozenset()) -> None:
             refuse(path, f"expected at most {MAX_YAML_DEPTH} levels of nesting{via}")
 
     try:
-        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        for event in yaml.parse(text, Loader=_EVENT_LOADER):
             if isinstance(event, _END_EVENTS):
                 node = stack.pop()
                 if node.anchor is not None:
@@ -358,7 +360,7 @@ def check_yaml(text: str, where: str, tags=frozenset()) -> None:
             if event.anchor is not None:
                 busy.add(event.anchor)
             check_depth(path, len(stack))
-    except yaml.YAMLError as e:
+    except (yaml.YAMLError, UnicodeEncodeError) as e:  # libyaml takes UTF-8 only
         raise ConfigError(f"{where}: not valid YAML ({_one_line(e)})") from None
 
 

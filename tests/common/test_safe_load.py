@@ -183,6 +183,7 @@ def test_nesting_is_bounded_aliases_included():
         ("{a: 1}: 1\n", "doc: expected a key that is a plain value, got a mapping"),
         ("a: [1, 2\n", "doc: not valid YAML"),
         ("a: \x00\n", "doc: not valid YAML"),
+        ("a: \udcff\n", "doc: not valid YAML"),  # from bytes of argv not UTF-8
         ("x: !Foo {a: 1}\n", "doc.x: tag !Foo is not allowed; expected one of"),
         ("x: !!python/object:os.system ls\n", "tag !!python/object:os.system"),
         ("x: !!binary aGk=\n", "doc.x: tag !!binary is not allowed"),
