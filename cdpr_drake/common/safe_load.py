@@ -8,6 +8,10 @@ program or make it build something huge:
   as /dev/zero or a folder is refused at once), and opened non-blocking so
   that a file swapped for a FIFO after the check cannot block either;
 - a size limit, checked on the open file and again while reading;
+- YAML (check_yaml, which common.config.load_yaml runs first): a bound on
+  the nodes once aliases are expanded and on nesting, no recursive alias,
+  no tag but the schema's own, no key twice, all read from the parser's
+  events before anything is built;
 - XML: a DOCTYPE is allowed (CASPR's files name their DTD) but never loaded,
   and entity declarations are refused, so neither an entity expansion bomb
   nor an external entity can be written in one (defusedxml).
