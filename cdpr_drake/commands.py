@@ -18,6 +18,13 @@ def add_all(sub) -> None:
     p.add_argument("--duration", type=float, default=None, help="seconds")
     p.add_argument("--log-rate", type=float, default=100.0, help="Hz")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting, YAML syntax, e.g. initial_pose.xyz=[0, 0, 0.5]",
+    )
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
     p.add_argument("--no-record", action="store_true", help="no recording.html replay")
     p.add_argument("--meshcat", action="store_true", help="live view in Meshcat")
@@ -178,13 +185,13 @@ def _simulated(meta: dict) -> str:
 
 
 def plant_demo(args) -> int:
-    from cdpr_drake.assembly.plant_demo import PlantDemoConfig
+    from cdpr_drake.assembly.plant_demo import PlantDemoConfig, load_plant_demo_config
     from cdpr_drake.model.scenario import load_robot_checked
     from cdpr_drake.simulation.plant_demo import run
 
     _positive(args.duration, "--duration")
     _positive(args.log_rate, "--log-rate")
-    load_robot_checked(args.robot)  # bad input is refused before the run
+    robot = load_robot_checked(args.robot)  # bad input is refused before the run
     config = PlantDemoConfig(
         robot=args.robot,
         log_rate_hz=args.log_rate,
@@ -193,6 +200,7 @@ def plant_demo(args) -> int:
     )
     if args.duration is not None:
         config.duration_s = args.duration
+    config = load_plant_demo_config(config, robot, args.set)
     meshcat = None
     if args.meshcat:
         from cdpr_drake.systems.visualizer import make_meshcat
@@ -201,6 +209,14 @@ def plant_demo(args) -> int:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
     run_dir = run(config, Path(args.out), meshcat=meshcat)
     meta = run_dir.meta
+    start = meta.get("start", {})
+    if start.get("method") == "geometrico-static":
+        print(
+            f"plant-demo: the cables cannot hold the platform at the requested "
+            f"pose; it starts where they can, "
+            f"{1e3 * start['distance_from_requested_m']:.1f} mm and "
+            f"{start['angle_from_requested_deg']:.1f} deg from it"
+        )
     if meshcat is not None and sys.stdin.isatty():
         # The replay is in the live viewer now; keep serving it.
         input(f"Meshcat stays at {meshcat.web_url()}; press Enter to quit. ")

@@ -16,37 +16,11 @@ from cdpr_drake.common.errors import (
     random_seed,
     whole_number,
 )
-from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg, xyz_rxyz_deg_from_pose
+
+# PoseConfig and pose_config were first defined here; importers keep them.
+from cdpr_drake.model.pose import PoseConfig as PoseConfig
+from cdpr_drake.model.pose import pose_config as pose_config
 from cdpr_drake.model.tag import tag_corners_T
-
-
-@dataclasses.dataclass
-class PoseConfig:
-    """A pose as the paper writes it: xyz in m, ViSP Rxyz Euler angles in
-    degrees, R = Rx(a) Ry(b) Rz(c)."""
-
-    xyz: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
-    rxyz_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
-
-    def validate(self, where: str = "pose") -> None:
-        """Refuses a pose that is not 3 + 3 finite numbers, naming the field."""
-        if not (_has_length(self.xyz, 3) and _has_length(self.rxyz_deg, 3)):
-            raise ConfigError(f"{where}: expected xyz and rxyz_deg of 3 numbers")
-        for name in ("xyz", "rxyz_deg"):
-            for i, value in enumerate(getattr(self, name)):
-                finite_number(value, f"{where}.{name}[{i}]")
-
-    def to_rigid_transform(self, name: str = "pose") -> RigidTransform:
-        """The pose as X (validated first; `name` is the field for errors)."""
-        self.validate(name)
-        return pose_from_xyz_rxyz_deg(self.xyz, self.rxyz_deg)
-
-
-def _has_length(value, n: int) -> bool:
-    try:
-        return len(value) == n
-    except TypeError:  # a number, None: no length at all
-        return False
 
 
 @dataclasses.dataclass
@@ -93,9 +67,13 @@ class CameraConfig:
     view) and the 8 cm tag keep the four corners at least 40 px inside the
     image along the ideal 2½D VS path from X_WP0 to X_WP* (checked by that
     script and the tests), with the tag 90-120 px wide for an accurate PnP.
-    X_CdT, the desired tag pose in the camera, is the fitted model's X_CT at
-    the paper's X_WP*, so that the servo ends at X_WP* (where the paper's
-    cable-slack transfer happens).
+    X_CdT, the desired tag pose in the camera (the servo's goal): in a
+    scenario it is left unset (None) and derived from the scenario's
+    desired_pose X_WP*, the nominal mount X_PC and the tag X_WT as
+    X_CdT = (X_WP* X_PC)⁻¹ X_WT (desired_tag_pose, in Scenario.validate);
+    set, it is an advanced override of that goal. A CameraConfig of its own
+    (a camera system used without a scenario) has the paper's goal: the
+    fitted model's X_CT at the paper's X_WP*, rounded.
 
     mode: "geometric" (projected corners) or "rendered" (an image).
     renderer: the rendered mode's engine: "gl" (RenderEngineGl, the faster;
@@ -128,7 +106,8 @@ class CameraConfig:
     # From analysis/fit_camera_mount.py: X_CT at the paper's X_WP* with the
     # fitted X_PC, X_WT (the paper's X_CT* = [-0.14, 0.115, 0.35; 178, -20,
     # 147] is 0.8 mm / 3.8° away, and would end the servo 3 cm off X_WP*).
-    X_CdT: PoseConfig = dataclasses.field(
+    # A scenario's camera has None here: the goal from its desired_pose.
+    X_CdT: PoseConfig | None = dataclasses.field(
         default_factory=lambda: PoseConfig(
             xyz=[-0.1393, 0.1149, 0.3502], rxyz_deg=[-178.791, -22.267, 148.710]
         )
@@ -146,8 +125,10 @@ class CameraConfig:
         one_of(self.renderer, RENDERERS, f"{where}.renderer")
         positive_number(self.period_s, f"{where}.period_s")
         self.intrinsics.validate(f"{where}.intrinsics")
-        for name in ("X_PC", "X_WT", "X_CdT"):
+        for name in ("X_PC", "X_WT"):
             getattr(self, name).validate(f"{where}.{name}")
+        if self.X_CdT is not None:
+            self.X_CdT.validate(f"{where}.X_CdT")
         whole_number(self.tag_id, f"{where}.tag_id", minimum=0)
         positive_number(self.tag_size_m, f"{where}.tag_size_m")
         non_negative_number(self.pixel_noise_std_px, f"{where}.pixel_noise_std_px")
@@ -168,7 +149,20 @@ class CameraConfig:
         return self.X_WT.to_rigid_transform("camera.X_WT")
 
     def X_CdT_transform(self) -> RigidTransform:
+        if self.X_CdT is None:
+            raise ConfigError(
+                "camera.X_CdT: not set; a scenario derives it from its "
+                "desired_pose when validated (Scenario.validate)"
+            )
         return self.X_CdT.to_rigid_transform("camera.X_CdT")
+
+
+def desired_tag_pose(
+    X_WPd: RigidTransform, X_PC: RigidTransform, X_WT: RigidTransform
+) -> RigidTransform:
+    """X_CdT = (X_WP* X_PC)⁻¹ X_WT: the tag's pose in the camera when the
+    platform is at its desired pose X_WP* (camera mount X_PC, tag X_WT)."""
+    return (X_WPd @ X_PC).inverse() @ X_WT
 
 
 def project_tag_corners(X_CT: RigidTransform, K: np.ndarray, tag_size: float):
@@ -198,9 +192,3 @@ def tag_in_view(
         and np.all(uv[:, 1] >= lo)
         and np.all(uv[:, 1] <= height - 0.5 - margin_px)
     )
-
-
-def pose_config(X: RigidTransform) -> PoseConfig:
-    """X as a PoseConfig (xyz in m, Rxyz in degrees)."""
-    xyz, rxyz = xyz_rxyz_deg_from_pose(X)
-    return PoseConfig(xyz=xyz.tolist(), rxyz_deg=rxyz.tolist())

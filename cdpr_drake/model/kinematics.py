@@ -16,35 +16,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw
 from scipy.optimize import linprog
 
+# Defined in cdpr_drake.model.pose; many modules import them from here.
+from cdpr_drake.model.pose import pose_from_xyz_rxyz_deg as pose_from_xyz_rxyz_deg
+from cdpr_drake.model.pose import xyz_rxyz_deg_from_pose as xyz_rxyz_deg_from_pose
 from cdpr_drake.model.robot import Robot
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])
-
-
-def pose_from_xyz_rxyz_deg(xyz, rxyz_deg) -> RigidTransform:
-    """A pose from the paper's [x, y, z; a, b, c] with ViSP's Rxyz Euler
-    angles in degrees: R = Rx(a) Ry(b) Rz(c) (intrinsic X-Y-Z). That is not
-    Drake's RollPitchYaw, which is R = Rz(y) Ry(p) Rx(r)."""
-    a, b, c = np.radians(rxyz_deg)
-    R = (
-        RotationMatrix.MakeXRotation(a)
-        @ RotationMatrix.MakeYRotation(b)
-        @ RotationMatrix.MakeZRotation(c)
-    )
-    return RigidTransform(R, np.asarray(xyz, dtype=float))
-
-
-def xyz_rxyz_deg_from_pose(X: RigidTransform) -> tuple[np.ndarray, np.ndarray]:
-    """The inverse of pose_from_xyz_rxyz_deg."""
-    R = X.rotation().matrix()
-    # R = Rx(a) Ry(b) Rz(c): R[0,2] = sin b, R[1,2] = -sin a cos b, ...
-    b = np.arcsin(np.clip(R[0, 2], -1.0, 1.0))
-    a = np.arctan2(-R[1, 2], R[2, 2])
-    c = np.arctan2(-R[0, 1], R[0, 0])
-    return X.translation().copy(), np.degrees([a, b, c])
 
 
 def cross_rows(a, b, out=None) -> np.ndarray:

@@ -8,6 +8,15 @@ kinematics and the systems use. The default robot `acrobot` ships as
 Frames: W is the world (origin at the centre of the frame's floor, +z up),
 P is the platform, whose origin is the pose X_WP. Exit points A_i are fixed in
 W (`p_WA`), anchor points B_i are fixed in P (`p_PB`).
+
+Any number of cables m ≥ 1. Several cables may share an exit point (NIST's
+RoboCrane: two cables a point) or an anchor point (a cable cam: every cable
+to one point). The one geometry refused is a cable whose two ends coincide
+at the robot's initial_pose (a cable of zero length pulls in no direction);
+it can only be checked there, since B_i moves with the platform. Whether
+the cables can hold the platform, and whether a controller can servo its
+six degrees of freedom (at least six cables), is for the statics and the
+scenario to say.
 """
 
 import dataclasses
@@ -23,6 +32,7 @@ from cdpr_drake.common.errors import (
     non_negative_number,
     positive_number,
 )
+from cdpr_drake.model.pose import PoseConfig, has_length, pose_from_xyz_rxyz_deg
 
 
 @dataclasses.dataclass
@@ -67,6 +77,44 @@ class TensionSensorConfig:
 
 
 @dataclasses.dataclass
+class DemoProfileConfig:
+    """The plant demo's winch profile on this robot (assembly/plant_demo.py):
+    first_cables paid out by first_m and back in (0.5-3 s), the lengths
+    following a move of the platform by move_m in W (3-5 s), then
+    second_cables paid out by second_m and back in (5-7 s). Cables are
+    numbered from 1. A field left unset is generated from the robot:
+    first_cables C1 and C2, second_cables the two after the middle
+    (C(m/2 + 1) and C(m/2 + 2)), first_m and second_m a fraction 0.04 and
+    0.03 of each cable's length at the start, no move."""
+
+    first_cables: list[int] | None = None
+    first_m: float | None = None
+    move_m: list[float] | None = None
+    second_cables: list[int] | None = None
+    second_m: float | None = None
+
+    def validate(self, where: str = "plant_demo", num_cables: int | None = None):
+        """Refuses a cable number outside 1..num_cables (1 and up if None),
+        a negative amount or a move that is not 3 finite numbers, naming the
+        field."""
+        for name in ("first_cables", "second_cables"):
+            cables = getattr(self, name)
+            for c in cables or []:
+                if isinstance(c, bool) or not isinstance(c, int):
+                    raise ConfigError(f"{where}.{name}: expected cable numbers")
+                if c < 1 or (num_cables is not None and c > num_cables):
+                    upto = "" if num_cables is None else f" to {num_cables}"
+                    raise ConfigError(
+                        f"{where}.{name}: expected cable numbers 1{upto}, got {c}"
+                    )
+        for name in ("first_m", "second_m"):
+            if getattr(self, name) is not None:
+                non_negative_number(getattr(self, name), f"{where}.{name}")
+        if self.move_m is not None:
+            _array(self.move_m, (3,), f"{where}.move_m")
+
+
+@dataclasses.dataclass
 class RobotConfig:
     """The YAML schema of a robot. Lists of points are m × 3, in metres."""
 
@@ -91,6 +139,11 @@ class RobotConfig:
     tension_sensor: TensionSensorConfig = dataclasses.field(
         default_factory=TensionSensorConfig
     )
+    # Where the platform starts by default (plant-demo, and a scenario that
+    # sets no initial_pose of its own); xyz in m, ViSP Rxyz in degrees.
+    initial_pose: PoseConfig | None = None
+    # The plant demo's winch profile (None: generated from the robot).
+    plant_demo: DemoProfileConfig | None = None
 
     def validate(self, where: str = "robot") -> None:
         """Refuses a bad robot with one line naming the field (the checks of
@@ -119,6 +172,11 @@ class Robot:
     @property
     def num_cables(self) -> int:
         return self.p_WA.shape[0]
+
+    @property
+    def initial_pose(self) -> PoseConfig | None:
+        """The robot file's initial_pose, or None if it gives none."""
+        return self.config.initial_pose
 
     @staticmethod
     def from_config(config: RobotConfig, where: str = "robot") -> "Robot":
@@ -174,27 +232,28 @@ def _per_cable(value, m: int, field: str, positive: bool) -> np.ndarray:
     return a
 
 
-def _distinct(points: np.ndarray, field: str) -> None:
-    m = len(points)
-    for i in range(m):
-        for j in range(i + 1, m):
-            if np.linalg.norm(points[i] - points[j]) < 1e-6:
-                raise ConfigError(
-                    f"{field}: points {i + 1} and {j + 1} coincide; expected "
-                    "distinct points"
-                )
+def _cables_of_nonzero_length(c: RobotConfig, p_WA, p_PB, where: str) -> None:
+    """Refuses a cable whose exit point is its anchor point at the robot's
+    initial_pose (validated first), if the robot gives one."""
+    if c.initial_pose is None:
+        return
+    c.initial_pose.validate(f"{where}.initial_pose")
+    X = pose_from_xyz_rxyz_deg(c.initial_pose.xyz, c.initial_pose.rxyz_deg)
+    d = np.linalg.norm(X.translation() + p_PB @ X.rotation().matrix().T - p_WA, axis=1)
+    for i in np.flatnonzero(d < 1e-6):
+        raise ConfigError(
+            f"{where}.anchor_points_P: cable {i + 1}'s anchor point is at its exit "
+            f"point at initial_pose; expected a cable of non-zero length"
+        )
 
 
 def _validate(c: RobotConfig, where: str) -> Robot:
+    if has_length(c.exit_points_W, 0):
+        raise ConfigError(f"{where}.exit_points_W: expected at least 1 cable, got 0")
     p_WA = _array(c.exit_points_W, (None, 3), f"{where}.exit_points_W")
     m = p_WA.shape[0]
-    if m < 7:
-        raise ConfigError(
-            f"{where}.exit_points_W: expected at least 7 cables for 6 DoF, got {m}"
-        )
     p_PB = _array(c.anchor_points_P, (m, 3), f"{where}.anchor_points_P")
-    _distinct(p_WA, f"{where}.exit_points_W")
-    _distinct(p_PB, f"{where}.anchor_points_P")
+    _cables_of_nonzero_length(c, p_WA, p_PB, where)
     mass = positive_number(c.mass_kg, f"{where}.mass_kg")
     com = _array(c.com_P, (3,), f"{where}.com_P")
     inertia = _array(c.inertia_P_about_com, (3, 3), f"{where}.inertia_P_about_com")
@@ -220,6 +279,8 @@ def _validate(c: RobotConfig, where: str) -> Robot:
     size = _array(c.platform_size_m, (3,), f"{where}.platform_size_m")
     if np.any(size <= 0):
         raise ConfigError(f"{where}.platform_size_m: expected positive sizes")
+    if c.plant_demo is not None:
+        c.plant_demo.validate(f"{where}.plant_demo", m)
     c.winch.validate(f"{where}.winch")
     c.tension_sensor.validate(f"{where}.tension_sensor")
     return Robot(

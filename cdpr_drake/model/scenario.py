@@ -3,6 +3,7 @@
 ship as `cdpr_drake/scenarios/*.yaml` and differ only in their fields.
 """
 
+import copy
 import dataclasses
 from importlib import resources
 from pathlib import Path
@@ -33,6 +34,7 @@ from cdpr_drake.common.safe_load import read_text
 from cdpr_drake.model.camera import (
     CameraConfig,
     PoseConfig,
+    desired_tag_pose,
     project_tag_corners,
     tag_in_view,
 )
@@ -40,6 +42,7 @@ from cdpr_drake.model.control import AdaptiveGain
 from cdpr_drake.model.faults import FaultConfig, validate_faults
 from cdpr_drake.model.features import IBVS_INTERACTIONS, SERVO_LAWS
 from cdpr_drake.model.kinematics import cable_lengths, static_tensions
+from cdpr_drake.model.pose import DerivedPose, pose_config
 from cdpr_drake.model.robot import Robot, load_robot
 from cdpr_drake.model.tda import tension_distribution
 
@@ -65,6 +68,10 @@ class TcaConfig:
 
 
 TENSION_MANAGEMENT = ("tca", "tda", "none")
+
+
+# The degrees of freedom a visual servo moves: a robot needs as many cables.
+SERVOED_DOF = 6
 
 
 # How the initial tensions are chosen (Scenario.pretension).
@@ -215,15 +222,21 @@ class Scenario:
     tension_management: str = "tca"
     tca: TcaConfig = dataclasses.field(default_factory=TcaConfig)
     tda: TdaConfig = dataclasses.field(default_factory=TdaConfig)
-    camera: CameraConfig = dataclasses.field(default_factory=CameraConfig)
+    # camera.X_CdT is unset: the servo's goal comes from desired_pose.
+    camera: CameraConfig = dataclasses.field(
+        default_factory=lambda: CameraConfig(X_CdT=None)
+    )
     # The paper's initial platform pose (Sec. IV-B), known to the estimator.
+    # A scenario file that sets none takes its robot's initial_pose, if the
+    # robot file has one (load_with_overrides); ACROBOT's is this one.
     initial_pose: PoseConfig = dataclasses.field(
         default_factory=lambda: PoseConfig(
             xyz=[0.202, 0.118, 0.268], rxyz_deg=[-18.0, 10.0, 4.0]
         )
     )
-    # The paper's desired platform pose: ground truth for reports only; the
-    # controller's goal is the desired tag pose camera.X_CdT.
+    # The paper's desired platform pose X_WP*: the servo's goal, as the
+    # desired tag pose camera.X_CdT = (X_WP* X_PC)⁻¹ X_WT that validate
+    # derives from it (unless camera.X_CdT is set, an advanced override).
     desired_pose: PoseConfig = dataclasses.field(
         default_factory=lambda: PoseConfig(
             xyz=[-0.11, -0.20, 0.366], rxyz_deg=[13.0, -20.0, 33.0]
@@ -294,10 +307,35 @@ class Scenario:
         """Refuses a bad scenario with one line naming the field: each field
         on its own (its `validate`, or a number check), then the checks that
         relate fields to each other and to the robot. A new bound goes in the
-        `validate` of the config that holds the field."""
+        `validate` of the config that holds the field.
+
+        It also derives the servo's goal, in place: camera.X_CdT, when unset
+        or derived before (a pose.DerivedPose), becomes the desired tag pose
+        of desired_pose, (X_WP* X_PC)⁻¹ X_WT with the nominal mount, so that
+        a scenario validated again after desired_pose changed has the new
+        goal."""
         self._validate_fields()
+        self._derive_goal()
         self._validate_timing()
         self._validate_against_robot()
+
+    def _derive_goal(self) -> None:
+        """camera.X_CdT from desired_pose, unless set explicitly."""
+        c = self.camera
+        if c.X_CdT is None or isinstance(c.X_CdT, DerivedPose):
+            X_CdT = desired_tag_pose(
+                self.desired_pose.to_rigid_transform("desired_pose"),
+                c.X_PC_transform(),
+                c.X_WT_transform(),
+            )
+            c.X_CdT = pose_config(X_CdT, DerivedPose)
+
+    @property
+    def goal_is_derived(self) -> bool:
+        """True if the servo's goal camera.X_CdT comes from desired_pose
+        (validate derives it) rather than being set."""
+        X_CdT = self.camera.X_CdT
+        return X_CdT is None or isinstance(X_CdT, DerivedPose)
 
     def _validate_fields(self) -> None:
         """Each field on its own."""
@@ -375,6 +413,12 @@ class Scenario:
         an initial pose the cables can hold, a desired tag pose in view."""
         robot = load_robot_checked(self.robot)
         m = robot.num_cables
+        if m < SERVOED_DOF:
+            raise ConfigError(
+                f"robot: visual servoing of the platform's {SERVOED_DOF} degrees "
+                f"of freedom needs at least {SERVOED_DOF} cables; {robot.name} has "
+                f"{m} (plant-demo simulates it)"
+            )
         validate_faults(self.faults, m)
         for c in self.slack_cables:
             if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= m:
@@ -416,16 +460,28 @@ class Scenario:
                 if np.any(p_CQ[:, 2] <= 0)
                 else f"corners at {np.round(uv).astype(int).tolist()} px"
             )
+            if self.goal_is_derived:
+                raise ConfigError(
+                    f"desired_pose: the tag is outside the {k.width}×{k.height} "
+                    f"px field of view there ({where})"
+                )
             raise ConfigError(
                 f"camera.X_CdT: the desired tag pose is outside the "
                 f"{k.width}×{k.height} px field of view ({where})"
             )
 
     def to_yaml(self) -> str:
+        """The scenario as YAML, without the goal derived from desired_pose
+        (loading it back derives it again)."""
+        if isinstance(self.camera.X_CdT, DerivedPose):
+            camera = dataclasses.replace(self.camera, X_CdT=None)
+            return yaml_dump_typed(dataclasses.replace(self, camera=camera))
         return yaml_dump_typed(self)
 
     def to_dict(self) -> dict:
-        return yaml_load(data=self.to_yaml()) or {}
+        """The scenario as run, for meta.json: with the derived goal
+        camera.X_CdT (once validated)."""
+        return yaml_load(data=yaml_dump_typed(self)) or {}
 
 
 def validate_distribution(d, field: str) -> None:
@@ -494,24 +550,132 @@ def scenario_text(name_or_path: str) -> str:
     return builtin.read_text()
 
 
-def load_with_overrides(schema, name_or_path: str, overrides=()):
-    """A scenario of type `schema` (Scenario or a subclass) from a built-in
-    name or a YAML file, then `key=value` overrides in YAML syntax with
-    dotted keys, each loaded over the result so far; not validated."""
-    text = scenario_text(name_or_path)
-    scenario = load_yaml(schema, text, "scenario", source=name_or_path)
+def apply_overrides(schema, config, overrides=(), where: str = "scenario"):
+    """`key=value` overrides in YAML syntax with dotted keys, each loaded
+    over `config` (a dataclass of type `schema`) so far; returns (the
+    result, the dotted keys they set, with their parents). Not validated."""
+    keys = set()
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"--set: expected key=value, got {item!r}")
         key, value = (part.strip() for part in item.split("=", 1))
         if not key or any(not k for k in key.split(".")):
             raise ConfigError(f"--set: expected a dotted key, got {key!r}")
-        # Nest the dotted key as YAML and load it over the scenario so far.
+        # Nest the dotted key as YAML and load it over the config so far.
         text = ""
         for depth, part in enumerate(key.split(".")):
             text += "  " * depth + f"{part}:" + ("\n" if depth < key.count(".") else "")
-        scenario = load_yaml(schema, f"{text} {value}\n", "scenario", defaults=scenario)
+        config = load_yaml(schema, f"{text} {value}\n", where, defaults=config)
+        keys |= dotted_keys(yaml_load(data=f"{text} {value}\n"))
+    return config, keys
+
+
+def dotted_keys(mapping, prefix: str = "") -> set[str]:
+    """Every key of a nested mapping as a dotted path, parents included:
+    {a: {b: 1}} gives {"a", "a.b"}."""
+    keys = set()
+    if isinstance(mapping, dict):
+        for key, value in mapping.items():
+            path = f"{prefix}{key}"
+            keys |= {path} | dotted_keys(value, path + ".")
+    return keys
+
+
+def relative_to_file(robot: str, folder: Path) -> str:
+    """A robot that names a relative path (a YAML file, or caspr:PATH) taken
+    from `folder`, the scenario file's; a built-in name or an absolute path
+    as it is."""
+    prefix = "caspr:" if robot.startswith("caspr:") else ""
+    path = Path(robot[len(prefix) :])
+    is_path = prefix or path.suffix in (".yaml", ".yml") or len(path.parts) > 1
+    if not is_path or path.is_absolute():
+        return robot
+    return prefix + str(folder / path)
+
+
+def _robot_initial_pose(robot: str) -> PoseConfig | None:
+    """The robot file's initial_pose, or None (also for a robot that does
+    not load: validate says why)."""
+    try:
+        pose = load_robot_checked(robot).initial_pose
+    except ConfigError:
+        return None
+    return None if pose is None else copy.deepcopy(pose)
+
+
+def _check_goal_agrees(scenario) -> None:
+    """Refuses a scenario that sets both desired_pose and camera.X_CdT more
+    than 1 mm or 0.1° apart (skipped where a pose is bad: validate says
+    which)."""
+    c = scenario.camera
+    try:
+        X_CdT = c.X_CdT_transform()
+        derived = desired_tag_pose(
+            scenario.desired_pose.to_rigid_transform("desired_pose"),
+            c.X_PC_transform(),
+            c.X_WT_transform(),
+        )
+    except (ConfigError, TypeError, ValueError):
+        return
+    dX = derived.InvertAndCompose(X_CdT)
+    distance = float(np.linalg.norm(dX.translation()))
+    angle = float(np.degrees(dX.rotation().ToAngleAxis().angle()))
+    if distance > GOAL_AGREEMENT_M or angle > GOAL_AGREEMENT_DEG:
+        raise ConfigError(
+            f"camera.X_CdT: {1e3 * distance:.1f} mm and {angle:.2f} deg from the "
+            f"desired tag pose of desired_pose, (X_WP* X_PC)⁻¹ X_WT; expected "
+            f"within {1e3 * GOAL_AGREEMENT_M:g} mm and {GOAL_AGREEMENT_DEG:g} deg, "
+            f"or only one of the two (desired_pose drives the servo, "
+            f"camera.X_CdT overrides it)"
+        )
+
+
+# How far a scenario's camera.X_CdT and desired_pose may disagree.
+GOAL_AGREEMENT_M = 1e-3
+GOAL_AGREEMENT_DEG = 0.1
+
+
+def load_with_overrides(schema, name_or_path: str, overrides=()):
+    """A scenario of type `schema` (Scenario or a subclass) from a built-in
+    name or a YAML file, then `key=value` overrides in YAML syntax with
+    dotted keys, each loaded over the result so far; not validated.
+
+    What the file and the overrides set decides three things. A relative
+    robot path in the file is taken from the file's folder. A scenario that
+    sets no initial_pose takes its robot's, if the robot file has one. One
+    that sets camera.X_CdT and desired_pose must have them agree (within
+    GOAL_AGREEMENT_M and _DEG); one that sets camera.X_CdT alone has the
+    desired_pose that puts the tag there."""
+    text = scenario_text(name_or_path)
+    document = load_yaml(schema, text, "scenario", source=name_or_path)
+    written = dotted_keys(yaml_load(data=text) if text.strip() else {})
+    if "robot" in written and Path(name_or_path).suffix in (".yaml", ".yml"):
+        document.robot = relative_to_file(document.robot, Path(name_or_path).parent)
+    scenario, overridden = apply_overrides(schema, copy.deepcopy(document), overrides)
+    given = written | overridden
+    if "initial_pose" not in written:
+        pose = _robot_initial_pose(scenario.robot)
+        if pose is not None:
+            # Overrides of initial_pose's fields go over the robot's.
+            document.initial_pose = pose
+            scenario, _ = apply_overrides(schema, document, overrides)
+    if "camera.X_CdT" in given and scenario.camera.X_CdT is not None:
+        if "desired_pose" in given:
+            _check_goal_agrees(scenario)
+        else:
+            _set_desired_pose_from_goal(scenario)
     return scenario
+
+
+def _set_desired_pose_from_goal(scenario) -> None:
+    """desired_pose := X_WT X_CdT⁻¹ X_PC⁻¹, the pose that sees the tag at the
+    given camera.X_CdT (left as it is where a pose is bad)."""
+    c = scenario.camera
+    try:
+        X_WPd = c.X_WT_transform() @ c.X_CdT_transform().inverse()
+        scenario.desired_pose = pose_config(X_WPd @ c.X_PC_transform().inverse())
+    except (ConfigError, TypeError, ValueError):
+        return
 
 
 def load_scenario(name_or_path: str = "E4", overrides=()) -> Scenario:

@@ -185,9 +185,15 @@ class Workspace:
 
 def default_bounds(robot: Robot) -> np.ndarray:
     """The box a robot's workspace lies in: the exit points' footprint and
-    heights from the floor (z = 0) to the highest exit point. (2 × 3, m)."""
+    heights from the floor (z = 0) to the highest exit point. (2 × 3, m).
+    A footprint of no width along x or y (one exit point, or all in a line)
+    is widened there by the platform's size on each side."""
     lo = robot.p_WA.min(axis=0)
     hi = robot.p_WA.max(axis=0)
+    flat = hi - lo < 1e-9
+    pad = float(np.linalg.norm(robot.platform_size))
+    lo[:2] = np.where(flat[:2], lo[:2] - pad, lo[:2])
+    hi[:2] = np.where(flat[:2], hi[:2] + pad, hi[:2])
     return np.array([[lo[0], lo[1], min(0.0, lo[2])], [hi[0], hi[1], hi[2]]])
 
 

@@ -43,6 +43,21 @@ cable_damping_Ns_per_m: [20.0]
 # The tension sensors saturate at 75 N.
 max_tension_N: 75.0
 platform_size_m: [0.18, 0.17, 0.07]
+# The paper's initial pose (Sec. IV-B): where plant-demo starts, and a
+# scenario on this robot that sets no initial_pose of its own.
+initial_pose:
+  xyz: [0.202, 0.118, 0.268]
+  rxyz_deg: [-18.0, 10.0, 4.0]
+# The plant demo's winch profile (cdpr_drake/assembly/plant_demo.py): C1, C2
+# paid out by 4 cm (they go slack) and back in, the lengths following a 3 cm
+# move in x, -y, z, then C5, C6 paid out by 3 cm (the platform swings towards
+# them and C1, C2 go slack instead: a slack transfer) and back in.
+plant_demo:
+  first_cables: [1, 2]
+  first_m: 0.04
+  move_m: [0.03, -0.03, 0.03]
+  second_cables: [5, 6]
+  second_m: 0.03
 winch:
   max_velocity_m_per_s: 0.5
   max_acceleration_m_per_s2: 5.0

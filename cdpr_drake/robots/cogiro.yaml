@@ -49,6 +49,11 @@ cable_damping_Ns_per_m: [400.0]
 # Winch and pulley rating: a tenth of the rope's breaking load.
 max_tension_N: 4000.0
 platform_size_m: [1.0, 0.95, 0.8]
+# Where plant-demo starts, and a scenario on this robot that sets no
+# initial_pose of its own (scenarios/cogiro_E4.yaml's start).
+initial_pose:
+  xyz: [1.0, 0.6, 1.8]
+  rxyz_deg: [-8.0, 5.0, 4.0]
 winch:
   # Industrial servo winches of a robot this size.
   max_velocity_m_per_s: 2.0

@@ -53,6 +53,11 @@ cable_damping_Ns_per_m: [20.0]
 # 20 kg-class load cells, and 200 N well under the rope's ~3 kN break load.
 max_tension_N: 200.0
 platform_size_m: [0.2, 0.2, 0.1]
+# Where plant-demo starts, and a scenario on this robot that sets no
+# initial_pose of its own (scenarios/cube_E4.yaml's start).
+initial_pose:
+  xyz: [0.2, 0.12, 0.55]
+  rxyz_deg: [-10.0, 8.0, 4.0]
 winch:
   max_velocity_m_per_s: 0.5
   max_acceleration_m_per_s2: 5.0

@@ -1,6 +1,6 @@
 # Zake et al., ICRA 2021, Sec. IV-B, experiment E6: 2.5D VS + TCA, 8 cm slack on C1 and C2.
 # Everything not written here takes the defaults of cdpr_drake.scenario.Scenario
-# (the paper's initial pose, desired tag pose, 25 Hz loop, tau_t = 1 N,
+# (the paper's initial pose, desired pose, 25 Hz loop, tau_t = 1 N,
 # k_c = 0.04 m/(N s), realistic model errors).
 experiment: E6
 description: "2.5D VS + TCA, 8 cm slack on C1 and C2"

@@ -7,9 +7,10 @@
 # (cdpr_drake.workspace.largest_feasible_tau_lb, tensions <= 4000 N).
 # Camera: 45 cm under the platform centre (at its bottom face), optical axis
 # down. Tag: a 30 cm AprilTag on the floor, face up, under the middle of the
-# camera's path. X_CdT = (X_WP* X_PC)^-1 X_WT, so the servo ends at
-# desired_pose; along the straight path the corners stay >= 100 px inside the
-# image, the tag 65-80 px wide.
+# camera's path. The servo's goal X_CdT = (X_WP* X_PC)^-1 X_WT comes from
+# desired_pose (Scenario.validate), so the servo ends there; along the
+# straight path the corners stay >= 100 px inside the image, the tag 65-80 px
+# wide.
 experiment: cogiro_E4
 description: "CoGiRo-class robot: 2.5D VS + TCA, 4 cm slack on C1 and C2"
 robot: cogiro
@@ -27,9 +28,6 @@ camera:
   X_WT:
     xyz: [0.32, -0.093, 0.0]
     rxyz_deg: [0.0, 0.0, 0.0]
-  X_CdT:
-    xyz: [0.5419, -0.2433, 2.1044]
-    rxyz_deg: [176.2156, 9.2503, -14.2738]
   tag_size_m: 0.3
 slack_cables: [1, 2]
 slack_m: 0.04

@@ -7,9 +7,10 @@
 # (cdpr_drake.workspace.largest_feasible_tau_lb).
 # Camera: 8 cm under the platform centre (3 cm, -2 cm off it), optical axis
 # down (+Cz = -Pz). Tag: a 12 cm AprilTag on the floor, face up, under the
-# middle of the camera's path. X_CdT = (X_WP* X_PC)^-1 X_WT, so the servo ends
-# at desired_pose; along the straight path the tag's corners stay >= 150 px
-# inside the image, the tag 89-94 px wide.
+# middle of the camera's path. The servo's goal X_CdT = (X_WP* X_PC)^-1 X_WT
+# comes from desired_pose (Scenario.validate), so the servo ends there; along
+# the straight path the tag's corners stay >= 150 px inside the image, the tag
+# 89-94 px wide.
 #
 # What this run shows: the static pretension of a fully-constrained robot
 # (kinematics.static_tensions maximises the smallest tension, which drives
@@ -35,9 +36,6 @@ camera:
   X_WT:
     xyz: [0.08, -0.05, 0.0]
     rxyz_deg: [0.0, 0.0, 0.0]
-  X_CdT:
-    xyz: [0.0497, -0.0243, 0.6552]
-    rxyz_deg: [175.7795, 12.0748, -18.8524]
   tag_size_m: 0.12
 slack_cables: [1, 2]
 slack_m: 0.04

@@ -9,7 +9,14 @@ import pytest
 
 from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg, static_tensions
-from cdpr_drake.model.robot import Robot, builtin_robots, load_robot, load_robot_config
+from cdpr_drake.model.pose import PoseConfig
+from cdpr_drake.model.robot import (
+    DemoProfileConfig,
+    Robot,
+    builtin_robots,
+    load_robot,
+    load_robot_config,
+)
 
 X_WP0 = pose_from_xyz_rxyz_deg([0.202, 0.118, 0.268], [-18, 10, 4])
 X_WPd = pose_from_xyz_rxyz_deg([-0.11, -0.20, 0.366], [13, -20, 33])
@@ -63,7 +70,7 @@ B = load_robot().p_PB.tolist()
 @pytest.mark.parametrize(
     "fields, needle",
     [
-        (dict(exit_points_W=A[:6], anchor_points_P=B[:6]), "at least 7 cables"),
+        (dict(exit_points_W=[], anchor_points_P=[]), "at least 1 cable, got 0"),
         (dict(anchor_points_P=B[:7]), "anchor_points_P: expected shape 8×3"),
         (dict(exit_points_W=[p[:2] for p in A]), "exit_points_W: expected shape"),
         (dict(mass_kg=0.0), "mass_kg: expected a positive"),
@@ -76,8 +83,15 @@ B = load_robot().p_PB.tolist()
         (dict(inertia_P_about_com=[[1, 0, 0], [0, -1, 0], [0, 0, 1]]), "positive"),
         (dict(inertia_P_about_com=[[1, 0, 0], [0, 1, 0], [0, 0, 5]]), "triangle"),
         (dict(com_P=[0.0, float("inf"), 0.0]), "com_P: expected finite"),
-        (dict(exit_points_W=[A[0]] + A[:7]), "exit_points_W: points 1 and 2"),
-        (dict(anchor_points_P=B[:7] + [B[3]]), "anchor_points_P: points 4 and 8"),
+        (
+            # Level, with B3 at A3.
+            dict(initial_pose=PoseConfig(xyz=list(np.subtract(A[2], B[2])))),
+            "robot.anchor_points_P: cable 3's anchor point is at its exit point",
+        ),
+        (dict(initial_pose=PoseConfig(xyz=[0, 0, 0.5], rxyz_deg=[0])), "initial_pose"),
+        (dict(plant_demo=DemoProfileConfig(first_cables=[9])), "first_cables"),
+        (dict(plant_demo=DemoProfileConfig(second_m=-0.01)), "second_m"),
+        (dict(plant_demo=DemoProfileConfig(move_m=[0.0, 1.0])), "move_m"),
         (dict(platform_size_m=[0.1, 0.0, 0.1]), "platform_size_m"),
     ],
 )
@@ -104,3 +118,41 @@ def test_per_cable_values_broadcast():
     robot = load_robot().with_changes(cable_EA_N=[1e4] * 8)
     np.testing.assert_array_equal(robot.EA, 1e4)
     assert load_robot().EA.shape == (8,)
+
+
+def test_any_number_of_cables_and_shared_points_load():
+    """One cable, six, eight; exit points and anchor points that several
+    cables share: all robots. Only a cable of zero length is refused."""
+    # ACROBOT without its plant demo profile, which names cables 1-6.
+    config = dataclasses.replace(load_robot_config("acrobot"), plant_demo=None)
+    one = Robot.from_config(
+        dataclasses.replace(config, exit_points_W=A[:1], anchor_points_P=B[:1])
+    )
+    assert one.num_cables == 1 and one.EA.shape == (1,)
+    six = Robot.from_config(
+        dataclasses.replace(config, exit_points_W=A[:6], anchor_points_P=B[:6])
+    )
+    assert six.num_cables == 6
+    shared = Robot.from_config(
+        dataclasses.replace(
+            config,
+            exit_points_W=[A[0], A[0]] + A[2:],
+            anchor_points_P=[B[0]] * 8,
+        )
+    )
+    np.testing.assert_array_equal(shared.p_WA[0], shared.p_WA[1])
+    assert shared.num_cables == 8
+
+
+def test_the_robot_file_gives_the_default_start():
+    """ACROBOT's file holds the paper's initial pose and the plant demo's
+    profile; a robot file without them has None."""
+    robot = load_robot("acrobot")
+    assert robot.initial_pose.xyz == [0.202, 0.118, 0.268]
+    assert robot.initial_pose.rxyz_deg == [-18.0, 10.0, 4.0]
+    demo = robot.config.plant_demo
+    assert (demo.first_cables, demo.first_m) == ([1, 2], 0.04)
+    assert (demo.second_cables, demo.second_m) == ([5, 6], 0.03)
+    assert demo.move_m == [0.03, -0.03, 0.03]
+    bare = Robot.from_config(dataclasses.replace(robot.config, initial_pose=None))
+    assert bare.initial_pose is None

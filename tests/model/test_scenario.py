@@ -1,14 +1,19 @@
 """Scenarios: the built-in experiments, overrides, nominal vs truth, and bad
 input refused with one line that names the field."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from cdpr_drake.common.errors import ConfigError
+from cdpr_drake.model.camera import desired_tag_pose
+from cdpr_drake.model.pose import DerivedPose
 from cdpr_drake.model.scenario import (
     Scenario,
     builtin_scenarios,
     load_scenario,
+    load_with_overrides,
     make_models,
 )
 
@@ -109,3 +114,120 @@ def test_models_ideal_and_perturbed():
 
 def test_default_scenario_validates():
     Scenario().validate()
+
+
+# --- the goal from desired_pose ------------------------------------------------
+
+# The goal E1-E6 had before it came from desired_pose: the same, rounded.
+ROUNDED_X_CdT = (
+    "{xyz: [-0.1393, 0.1149, 0.3502], rxyz_deg: [-178.791, -22.267, 148.710]}"
+)
+
+
+def _goal_of(scenario):
+    c = scenario.camera
+    return desired_tag_pose(
+        scenario.desired_pose.to_rigid_transform(),
+        c.X_PC_transform(),
+        c.X_WT_transform(),
+    )
+
+
+def test_the_servo_goal_comes_from_desired_pose():
+    """X_CdT = (X_WP* X_PC)⁻¹ X_WT with the nominal mount; for E4 it is the
+    rounded pose the scenarios used to give, to 3.2e-5 m."""
+    s = load_scenario("E4")
+    assert s.goal_is_derived and isinstance(s.camera.X_CdT, DerivedPose)
+    X_CdT = s.camera.X_CdT_transform()
+    assert X_CdT.IsNearlyEqualTo(_goal_of(s), 1e-12)
+    old = load_scenario("E4", [f"camera.X_CdT={ROUNDED_X_CdT}"])
+    assert not old.goal_is_derived
+    d = X_CdT.InvertAndCompose(old.camera.X_CdT_transform())
+    assert 1e-5 < np.linalg.norm(d.translation()) < 3.2e-5
+
+
+def test_validating_again_follows_a_new_desired_pose():
+    s = load_scenario("E4")
+    before = s.camera.X_CdT_transform()
+    s.desired_pose.xyz = [-0.05, -0.15, 0.40]
+    s.validate()
+    assert not s.camera.X_CdT_transform().IsNearlyEqualTo(before, 1e-3)
+    assert s.camera.X_CdT_transform().IsNearlyEqualTo(_goal_of(s), 1e-12)
+
+
+def test_the_derived_goal_is_in_meta_but_not_in_the_yaml():
+    s = load_scenario("E4")
+    assert "X_CdT" not in s.to_yaml()
+    assert s.to_dict()["camera"]["X_CdT"]["xyz"] == s.camera.X_CdT.xyz
+
+
+def test_camera_X_CdT_alone_overrides_and_sets_desired_pose():
+    s = load_scenario("E4", [f"camera.X_CdT={ROUNDED_X_CdT}"])
+    c = s.camera
+    X_WPd = c.X_WT_transform() @ c.X_CdT_transform().inverse()
+    X_WPd = X_WPd @ c.X_PC_transform().inverse()
+    assert s.desired_pose.to_rigid_transform().IsNearlyEqualTo(X_WPd, 1e-12)
+    np.testing.assert_allclose(s.desired_pose.xyz, [-0.11, -0.20, 0.366], atol=1e-4)
+
+
+@pytest.mark.parametrize(
+    "overrides, ok",
+    [
+        # desired_pose 85 mm from the pose whose goal X_CdT is.
+        (["desired_pose.xyz=[-0.05, -0.15, 0.40]"], False),
+        # The paper's desired pose, which the rounded goal is 0.03 mm from.
+        (["desired_pose.xyz=[-0.11, -0.20, 0.366]"], True),
+    ],
+)
+def test_desired_pose_and_camera_X_CdT_must_agree(overrides, ok):
+    overrides = overrides + [f"camera.X_CdT={ROUNDED_X_CdT}"]
+    if ok:
+        load_scenario("E4", overrides)
+        return
+    with pytest.raises(ConfigError) as info:
+        load_scenario("E4", overrides)
+    message = str(info.value)
+    assert message.startswith("camera.X_CdT: 85.") and "mm and" in message
+    assert "\n" not in message
+
+
+def test_a_desired_pose_with_the_tag_out_of_view_is_refused():
+    with pytest.raises(ConfigError, match="desired_pose: the tag is outside"):
+        load_scenario("E4", ["desired_pose.xyz=[0.4, 0.4, 0.3]"])
+
+
+# --- what the file sets ----------------------------------------------------------
+
+
+def test_a_relative_robot_path_is_taken_from_the_scenario_file(tmp_path, monkeypatch):
+    folder = tmp_path / "study"
+    folder.mkdir()
+    (folder / "my_robot.yaml").write_text(
+        (Path(__file__).parents[2] / "cdpr_drake/robots/acrobot.yaml").read_text()
+    )
+    (folder / "run.yaml").write_text("robot: my_robot.yaml\nduration_s: 1.0\n")
+    monkeypatch.chdir(tmp_path)  # not the scenario's folder
+    s = load_scenario("study/run.yaml")
+    assert Path(s.robot) == Path("study/my_robot.yaml")
+    # On the command line a path is the user's, from the working directory.
+    s = load_scenario("study/run.yaml", ["robot=study/my_robot.yaml"])
+    assert s.robot == "study/my_robot.yaml"
+
+
+def test_a_scenario_without_initial_pose_takes_the_robot_s():
+    s = load_with_overrides(Scenario, "E4", ["robot=cogiro"])
+    assert (s.initial_pose.xyz, s.initial_pose.rxyz_deg) == (
+        [1.0, 0.6, 1.8],
+        [-8.0, 5.0, 4.0],
+    )
+    # A field of it set alone goes over the robot's.
+    s = load_with_overrides(
+        Scenario, "E4", ["robot=cogiro", "initial_pose.xyz=[0, 0, 2]"]
+    )
+    assert (s.initial_pose.xyz, s.initial_pose.rxyz_deg) == (
+        [0, 0, 2],
+        [-8.0, 5.0, 4.0],
+    )
+    # A scenario that sets one keeps it.
+    s = load_with_overrides(Scenario, "cogiro_E4", ["robot=acrobot"])
+    assert s.initial_pose.xyz == [1.0, 0.6, 1.8]

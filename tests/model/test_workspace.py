@@ -1,6 +1,8 @@
 """Tests of cdpr_drake.workspace: SFW/WFW membership, grid tracing, volume,
 and the choice of τ_t along a path."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform
@@ -8,7 +10,9 @@ from pydrake.math import RigidTransform
 from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg, static_tensions
 from cdpr_drake.model.robot import Robot, RobotConfig, load_robot
+from cdpr_drake.model.statics import GEOMETRICO_STATIC, hold_platform
 from cdpr_drake.model.workspace import (
+    default_bounds,
     is_static_feasible,
     is_wrench_feasible,
     largest_feasible_tau_lb,
@@ -25,9 +29,9 @@ H = 1.0  # height of the exit points, m
 def point_mass(p_WA, mass=2.0, max_tension=1e6) -> Robot:
     """A point mass hanging from len(p_WA) cables: every anchor at P's
     origin, CoM there too, so the torque rows of W and of w_g are zero and
-    only the force balance Σ τ_i u_i = m g ẑ is left. Built directly, not
-    through Robot.from_config, whose validation asks for 7 cables and
-    distinct anchors (right for a 6-DoF robot, not for this hand case)."""
+    only the force balance Σ τ_i u_i = m g ẑ is left. Built directly, with
+    an identity inertia and no robot file (Robot.from_config takes this
+    geometry too: any number of cables, shared anchor points)."""
     p_WA = np.asarray(p_WA, float)
     m = len(p_WA)
     return Robot(
@@ -185,3 +189,24 @@ def test_infeasible_pose_and_bad_input():
         trace_workspace(robot, bounds=[[0, 0, 0], [0, 1, 1]])
     with pytest.raises(ConfigError, match="orientations"):
         trace_workspace(robot, [])
+
+
+def test_any_number_of_cables():
+    """A RoboCrane-type robot (six cables, two per exit point) has a static
+    feasible workspace; one hanging on three cables holds the platform at
+    its geometrico-static start only (a pose of measure zero, not a cell
+    centre of the grid); one cable's footprint is widened to trace at all."""
+    robots = Path(__file__).parents[1] / "data" / "robots"
+    crane = load_robot(str(robots / "robocrane.yaml"))
+    assert trace_workspace(crane, tau_lb=1.0, resolution=6).num_feasible > 0
+    three = load_robot(str(robots / "three_cables.yaml"))
+    start = hold_platform(three, three.initial_pose.to_rigid_transform())
+    assert start.method == GEOMETRICO_STATIC
+    assert is_static_feasible(three, start.X_WP, tau_lb=1.0 - 1e-6)
+    assert not is_static_feasible(
+        three, three.initial_pose.to_rigid_transform(), tau_lb=1.0
+    )
+    assert trace_workspace(three, tau_lb=1.0, resolution=4).num_feasible == 0
+    one = load_robot(str(robots / "one_cable.yaml"))
+    (lo, hi) = default_bounds(one)
+    assert np.all(hi - lo > 0.4)

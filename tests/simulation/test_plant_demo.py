@@ -105,6 +105,10 @@ def test_cli_plant_demo_writes_a_run(tmp_path):
         (["--duration", "-1"], "--duration"),
         (["--robot", "nope"], "robot"),
         (["--robot", "/no/such/file.yaml"], "cannot read"),
+        (["--set", "initial_pose.xyz=[0, 0, 2]"], "initial_pose: the cables of"),
+        (["--set", "initial_pose.xyz=[0, 0]"], "initial_pose: expected xyz"),
+        (["--set", "profile.first_cables=[9]"], "profile.first_cables"),
+        (["--set", "nope=1"], "nope: unknown key"),
     ],
 )
 def test_cli_bad_input_is_one_line_and_status_2(tmp_path, args, needle):
@@ -113,3 +117,41 @@ def test_cli_bad_input_is_one_line_and_status_2(tmp_path, args, needle):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0]
     assert "Traceback" not in r.stderr
+    assert not (tmp_path / "x").exists()  # refused before the run directory
+
+
+def test_cli_starts_where_the_robot_file_or_set_says(tmp_path):
+    """CoGiRo starts at its own initial_pose (not ACROBOT's); --set
+    initial_pose.xyz moves the start and keeps the robot's orientation."""
+    out = tmp_path / "cogiro"
+    r = _cli(
+        "plant-demo",
+        "--robot",
+        "cogiro",
+        "--duration",
+        "0.2",
+        "--no-plot",
+        "--no-record",
+        "--out",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    start = json.loads((out / "meta.json").read_text())["start"]
+    assert start["method"] == "maxmin"
+    np.testing.assert_allclose(start["pose"]["xyz"], [1.0, 0.6, 1.8])
+    out = tmp_path / "moved"
+    r = _cli(
+        "plant-demo",
+        "--set",
+        "initial_pose.xyz=[0.0, 0.0, 0.4]",
+        "--duration",
+        "0.2",
+        "--no-plot",
+        "--no-record",
+        "--out",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    start = json.loads((out / "meta.json").read_text())["start"]
+    np.testing.assert_allclose(start["pose"]["xyz"], [0.0, 0.0, 0.4])
+    np.testing.assert_allclose(start["pose"]["rxyz_deg"], [-18, 10, 4], atol=1e-9)
