@@ -96,6 +96,14 @@ def add_all(sub) -> None:
     p.set_defaults(func=workspace)
 
     p = sub.add_parser(
+        "import-caspr", help="convert a CASPR robot model (XML) to a robot YAML file"
+    )
+    p.add_argument("path", help="CASPR model folder, or its <name>_bodies.xml")
+    p.add_argument("--cable-set", default=None, metavar="ID", help="(the default)")
+    p.add_argument("--out", required=True, help="robot YAML file to write")
+    p.set_defaults(func=import_caspr)
+
+    p = sub.add_parser(
         "reproduce",
         help="run E1-E6 and compare with the paper (figures, report.md)",
     )
@@ -390,6 +398,30 @@ def workspace(args) -> int:
         )
     for f in plot_workspace(ws, Path(args.out), robot.p_WA, path):
         print(f"figure: {f}")
+    return 0
+
+
+def import_caspr(args) -> int:
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from cdpr_drake.common.files import atomic_write
+    from cdpr_drake.model.caspr import CASPR_PREFIX, read_caspr, yaml_header
+    from cdpr_drake.model.robot import load_robot_config
+    from cdpr_drake.model.scenario import load_robot_checked
+
+    if "#" in args.path:
+        raise ConfigError(f"path: expected no '#' (use --cable-set), got {args.path}")
+    spec = CASPR_PREFIX + args.path + (f"#{args.cable_set}" if args.cable_set else "")
+    robot = load_robot_checked(spec)  # a file is written only for a valid robot
+    text = yaml_header(read_caspr(args.path, args.cable_set)) + yaml_dump_typed(
+        load_robot_config(spec)
+    )
+    out = Path(args.out)
+    atomic_write(out, lambda f: f.write(text.encode()))
+    print(
+        f"import-caspr: {robot.name}, {robot.num_cables} cables, "
+        f"{robot.mass:g} kg -> {out}"
+    )
     return 0
 
 

@@ -24,6 +24,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump
 
 from cdpr_drake.common.config import load_yaml, load_yaml_file
 from cdpr_drake.common.errors import (
@@ -31,7 +32,9 @@ from cdpr_drake.common.errors import (
     finite_number,
     non_negative_number,
     positive_number,
+    whole_number,
 )
+from cdpr_drake.model.caspr import is_caspr_spec, load_caspr_fields
 from cdpr_drake.model.pose import PoseConfig, has_length, pose_from_xyz_rxyz_deg
 
 
@@ -74,6 +77,40 @@ class TensionSensorConfig:
             raise ConfigError(f"{where}.max_N: expected more than min_N ({self.min_N})")
         non_negative_number(self.accuracy_N, f"{where}.accuracy_N")
         non_negative_number(self.repeatability_N, f"{where}.repeatability_N")
+
+
+@dataclasses.dataclass
+class PulleyConfig:
+    """A swivel pulley at cable `cable`'s exit (numbered from 1), as CASPR's
+    base_rotating_pulley: the cable enters it at fixed_location_W along
+    cable_entry_vector_W and wraps a pulley of radius_m. Kept for a pulley
+    model; until there is one, the cable leaves from its exit point (a point
+    pulley, which an import puts at fixed_location_W)."""
+
+    cable: int = 1
+    fixed_location_W: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0, 0.0]
+    )
+    radius_m: float = 0.0
+    cable_entry_vector_W: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0, 1.0]
+    )
+
+    def validate(self, where: str = "pulley", num_cables: int | None = None) -> None:
+        """Refuses a bad pulley with one line naming the field (its cable
+        against the robot's number of cables, if given)."""
+        whole_number(self.cable, f"{where}.cable", minimum=1)
+        if num_cables is not None and self.cable > num_cables:
+            raise ConfigError(
+                f"{where}.cable: expected 1 to {num_cables}, got {self.cable}"
+            )
+        _array(self.fixed_location_W, (3,), f"{where}.fixed_location_W")
+        non_negative_number(self.radius_m, f"{where}.radius_m")
+        v = _array(self.cable_entry_vector_W, (3,), f"{where}.cable_entry_vector_W")
+        if not np.any(v):
+            raise ConfigError(
+                f"{where}.cable_entry_vector_W: expected a non-zero vector"
+            )
 
 
 @dataclasses.dataclass
@@ -139,6 +176,8 @@ class RobotConfig:
     tension_sensor: TensionSensorConfig = dataclasses.field(
         default_factory=TensionSensorConfig
     )
+    # Swivel pulleys at some exits (none: every exit is a fixed point).
+    pulleys: list[PulleyConfig] = dataclasses.field(default_factory=list)
     # Where the platform starts by default (plant-demo, and a scenario that
     # sets no initial_pose of its own); xyz in m, ViSP Rxyz in degrees.
     initial_pose: PoseConfig | None = None
@@ -279,6 +318,8 @@ def _validate(c: RobotConfig, where: str) -> Robot:
     size = _array(c.platform_size_m, (3,), f"{where}.platform_size_m")
     if np.any(size <= 0):
         raise ConfigError(f"{where}.platform_size_m: expected positive sizes")
+    for i, pulley in enumerate(c.pulleys):
+        pulley.validate(f"{where}.pulleys[{i}]", m)
     if c.plant_demo is not None:
         c.plant_demo.validate(f"{where}.plant_demo", m)
     c.winch.validate(f"{where}.winch")
@@ -306,7 +347,12 @@ def builtin_robots() -> list[str]:
 
 
 def load_robot_config(name_or_path: str = "acrobot") -> RobotConfig:
-    """Loads a robot's YAML by built-in name or file path (unvalidated)."""
+    """Loads a robot's YAML by built-in name or file path, or a CASPR model
+    by `caspr:PATH[#CABLE_SET]` (unvalidated)."""
+    if is_caspr_spec(name_or_path):
+        # The XML's fields, loaded with the same form checks as a YAML file.
+        text = yaml_dump(load_caspr_fields(name_or_path))
+        return load_yaml(RobotConfig, text, "robot")
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml") or path.exists():
         return load_yaml_file(RobotConfig, name_or_path, "robot")

@@ -16,6 +16,7 @@ from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.camera import CameraConfig, IntrinsicsConfig, PoseConfig
 from cdpr_drake.model.faults import FaultConfig
 from cdpr_drake.model.robot import (
+    PulleyConfig,
     RobotConfig,
     TensionSensorConfig,
     WinchConfig,
@@ -144,6 +145,16 @@ CASES = [
         "robot",
         _nested("tension_sensor", accuracy_N=-1.0),
         "robot.tension_sensor.accuracy_N",
+    ),
+    (PulleyConfig, "p", dict(cable=0), "p.cable"),
+    (PulleyConfig, "p", dict(fixed_location_W=[NAN, 0, 0]), "p.fixed_location_W"),
+    (PulleyConfig, "p", dict(radius_m=-0.01), "p.radius_m"),
+    (PulleyConfig, "p", dict(cable_entry_vector_W=[0.0] * 3), "p.cable_entry_vector_W"),
+    (
+        load_robot_config,
+        "robot",
+        dict(pulleys=[PulleyConfig(cable=9)]),
+        "robot.pulleys[0].cable",
     ),
     (_fault, "f", dict(kind="meteor"), "f.kind"),
     (_fault, "f", dict(cable=None), "f.cable"),
