@@ -26,7 +26,7 @@ from analysis.metrics import stability_offline
 from analysis.runs import run_all, scenario_overrides
 from cdpr_drake.common.files import write_json
 from cdpr_drake.simulation.metrics import metrics_from_signals
-from cdpr_drake.simulation.run_dir import read_run
+from cdpr_drake.simulation.run_dir import has_signals, read_run
 
 EXPERIMENTS = figures.EXPERIMENTS
 SLACK_CABLES = (1, 2)  # lengthened at the initial pose (Sec. IV-B)
@@ -526,7 +526,7 @@ def analyse(out, metas: dict | None = None, settings: str = "") -> dict:
     metas = dict(metas or {})
     for name in EXPERIMENTS:
         run_dir = out / name
-        if not (run_dir / "signals.npz").exists():
+        if not has_signals(run_dir):
             continue
         meta, s = read_run(run_dir)
         metas.setdefault(name, meta)

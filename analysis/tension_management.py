@@ -16,7 +16,7 @@ from pathlib import Path
 from analysis.metrics import stability_offline
 from cdpr_drake.common.files import write_json
 from cdpr_drake.simulation.metrics import metrics_from_signals
-from cdpr_drake.simulation.run_dir import read_run
+from cdpr_drake.simulation.run_dir import has_signals, read_run
 
 MODES = ("none", "tca", "tda")
 PAIRS = (("E4", "E3", "4 cm"), ("E6", "E5", "8 cm"))  # (run, its "none" twin)
@@ -53,7 +53,7 @@ def comparison_metrics(out) -> dict:
     for mode in MODES:
         for name, _, _ in PAIRS:
             run_dir = Path(out) / FOLDER / mode / name
-            if not (run_dir / "signals.npz").exists():
+            if not has_signals(run_dir):
                 continue
             meta, s = read_run(run_dir)
             m = metrics_from_signals(meta, s, stability_offline(meta, s))

@@ -158,6 +158,13 @@ def add_all(sub) -> None:
     )
     p.set_defaults(func=sweep)
 
+    p = sub.add_parser(
+        "show", help="a run directory's status, simulated time, samples and files"
+    )
+    p.add_argument("run_dir", help="the run directory")
+    p.add_argument("--json", action="store_true", help="print it as JSON")
+    p.set_defaults(func=show)
+
     p = sub.add_parser("bench", help="measure the speed figures against their targets")
     p.add_argument("--json", default=None, help="also write the figures here")
     p.add_argument("--repeat", type=int, default=3, help="best of this many runs")
@@ -243,6 +250,25 @@ def sweep(args) -> int:
     table = sweep(spec, out, workers=args.workers, scheduler=args.scheduler)
     n_ok = sum(r["status"] == "ok" for r in table)
     print(f"sweep {spec.name}: {n_ok} of {len(table)} ok -> {out / 'summary.csv'}")
+    return 0
+
+
+def show(args) -> int:
+    """Prints what run_dir.describe_run tells of a run directory; a
+    "running" run whose process is gone is reported killed."""
+    from cdpr_drake.simulation.run_dir import describe_run
+
+    d = describe_run(Path(args.run_dir))
+    if args.json:
+        print(json.dumps(d, indent=2))
+        return 0
+    print(
+        f"{d['path']}: {d['status']}"
+        + (f" ({d['failure']})" if d["failure"] else "")
+        + f", {d['experiment']}: {d['sim_time_s']:.2f} s simulated, "
+        f"{d['samples']} samples"
+    )
+    print(f"  files: {', '.join(d['files'])}")
     return 0
 
 

@@ -19,6 +19,7 @@ from cdpr_drake.simulation.harness import (
     RunSetup,
     run_to_directory,
     simulate_to_outcome,
+    without_pacing,
 )
 from cdpr_drake.simulation.run_dir import RunDirectory
 from cdpr_drake.simulation.signals import LoggedSignals, read_loggers
@@ -99,24 +100,37 @@ def stability_signals(models: Models, scenario: Scenario, signals: dict, **kw):
     )
 
 
-def derive_signals(handles: Handles, signals: dict) -> None:
-    """Adds to the logged signals of an E-type run (in place) the ones
-    computed from them: the visibility as booleans, the depth as a vector,
-    stability_min_eig and n_taut (eq. 10, as StabilityMonitor; the servo
-    law's Π) and features_desired (the 2½D s*, whatever the law; with IBVS
-    also features_ibvs_desired, the corners' s*). Π is computed after the
-    run from the logs in one vectorised pass (stability.stability_batch): it
-    feeds nothing in the loop, and an online monitor would slow every
-    control period."""
+def derive_sample_signals(handles: Handles, signals: dict) -> None:
+    """Adds to the logged signals of an E-type run (in place) the per-sample
+    ones computed from them: the visibility as booleans, the depth as a
+    vector, stability_min_eig and n_taut (eq. 10, as StabilityMonitor; the
+    servo law's Π). Π is computed from the logs in one vectorised pass
+    (stability.stability_batch), for each chunk as it is written and for the
+    whole run at its end: it feeds nothing in the loop, and an online
+    monitor would slow every control period."""
     signals["target_visible"] = signals["target_visible"][:, 0] > 0.5
     signals["depth"] = signals["depth"][:, 0]
     signals["stability_min_eig"], signals["n_taut"] = stability_signals(
         handles.models, handles.scenario, signals
     )
-    signals["features_desired"] = np.asarray(handles.s_desired)
-    if "features_ibvs" in signals:
+
+
+def constant_signals(handles: Handles) -> dict:
+    """The signals of an E-type run that are one per run: features_desired
+    (the 2½D s*, whatever the law) and, with IBVS, features_ibvs_desired
+    (the corners' s*)."""
+    constants = {"features_desired": np.asarray(handles.s_desired)}
+    if "features_ibvs" in handles.loggers:
         fe = handles.feature_extraction
-        signals["features_ibvs_desired"] = corner_features(fe.X_CdT, fe.p_TQ)[0]
+        constants["features_ibvs_desired"] = corner_features(fe.X_CdT, fe.p_TQ)[0]
+    return constants
+
+
+def derive_signals(handles: Handles, signals: dict) -> None:
+    """Adds to the logged signals of an E-type run (in place) the ones
+    computed from them: `derive_sample_signals`'s, then `constant_signals`'s."""
+    derive_sample_signals(handles, signals)
+    signals.update(constant_signals(handles))
 
 
 def logged_signals(handles: Handles, root_context) -> dict:
@@ -127,17 +141,23 @@ def logged_signals(handles: Handles, root_context) -> dict:
 
 
 def setup_run(
-    scenario: Scenario, meshcat=None, label=None, models=None, out_dir=None
+    scenario: Scenario,
+    meshcat=None,
+    label=None,
+    models=None,
+    out_dir=None,
+    signals_dir=None,
 ) -> tuple[RunSetup, Handles]:
     """Builds a scenario's diagram and its Simulator at the settled initial
     state, for the run harness; returns (RunSetup, Handles). With `out_dir`
     the rendered camera's video and, with a `meshcat` and scenario.record,
-    recording.html are written there."""
+    recording.html are written there; with `signals_dir`, the signals are
+    streamed there in chunks as the run goes (signals.LoggedSignals)."""
     diagram, h = make_diagram(scenario, models=models, meshcat=meshcat, out_dir=out_dir)
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
     root = simulator.get_mutable_context()
-    x0 = settled_state(scenario, h.models.true_robot, h.initial_lengths)
+    x0 = settled_state(without_pacing(scenario), h.models.true_robot, h.initial_lengths)
     h.plant.GetMyMutableContextFromRoot(root).SetContinuousState(x0)
     ending = _Ending(scenario, h, diagram)
     on_exit = [ending.fields]
@@ -164,7 +184,12 @@ def setup_run(
         scenario.duration_s,
         label or scenario.experiment,
         monitor=ending,
-        sink=LoggedSignals(h.loggers, lambda signals: derive_signals(h, signals)),
+        sink=LoggedSignals(
+            h.loggers,
+            lambda signals: derive_sample_signals(h, signals),
+            constant_signals(h),
+            signals_dir,
+        ),
         on_exit=on_exit,
     )
     return setup, h
@@ -205,7 +230,13 @@ def run(scenario: Scenario, out, meshcat=None) -> RunDirectory:
             },
         )
         run_dir.write_meta()
-        setup, _ = setup_run(scenario, meshcat, models=models, out_dir=run_dir.path)
+        setup, _ = setup_run(
+            scenario,
+            meshcat,
+            models=models,
+            out_dir=run_dir.path,
+            signals_dir=run_dir.signals_dir,
+        )
         return setup
 
     return run_to_directory(

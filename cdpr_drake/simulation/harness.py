@@ -16,9 +16,22 @@ the final writes are made with SIGINT and SIGTERM ignored, so that a second
 Ctrl-C cannot leave a run half written. `run_to_directory` does the same
 into a run directory, from the moment the directory is made: the one place
 that makes a run directory, writes its signals and ends its meta.json.
+
+While the loop runs, the Simulator's monitor is the harness's own
+(`LoopMonitor`): after every integrator step it calls the run's RunEnding,
+and about once a second of wall time (STREAM_PERIOD_S) it has the sink
+write a chunk, beats the run directory's heartbeat and asks the `Watchdog`
+whether the run is too slow to go on. A run paced on purpose (the
+simulator's target_realtime_rate > 0) is paced here, in Python sleeps of at
+most PACING_SLEEP_S, instead of in Drake's C++ sleeps, which no signal
+handler can cut short: SIGINT and SIGTERM stop it at once, whatever its
+pacing. Pacing changes no step of the integrator, and neither does the
+monitor.
 """
 
+import collections
 import contextlib
+import copy
 import dataclasses
 import math
 import signal
@@ -224,6 +237,166 @@ class RunEnding:
         return EventStatus.ReachedTermination(self.diagram, reason)
 
 
+# How often, in wall time, a running run writes a chunk and its heartbeat.
+STREAM_PERIOD_S = 1.0
+# The longest sleep of a paced run: how late a signal may stop it.
+PACING_SLEEP_S = 0.1
+
+
+@dataclasses.dataclass
+class Watchdog:
+    """The floor of a run's speed: a run that simulates less than
+    `min_real_time_factor` simulated seconds per wall second over the last
+    `window_s` s of wall time ends "failed", with the likely cause. The
+    default floor, a hundredth of real time over half a minute, is far
+    below every run of the project, rendered camera included (`make bench`
+    measures how far), so it fires only on a run that would take days:
+    stiff cables, a tiny step or huge rates. A run paced on purpose is not
+    watched."""
+
+    min_real_time_factor: float = 0.01
+    window_s: float = 30.0
+
+    def cause(self, dt_sim: float, steps: int, events: int) -> str:
+        """The likely cause of a slow window in which the integrator took
+        `steps` steps and the Simulator handled `events` events."""
+        if dt_sim > 0 and events / dt_sim > 1.0e4:
+            return (
+                f"{events / dt_sim:.3g} events per simulated second: a control, "
+                "camera, tension-sensor or log rate far too high"
+            )
+        if steps > 0 and dt_sim / steps < 1.0e-5:
+            return (
+                f"integrator steps of {dt_sim / steps:.2g} s on average: cables "
+                "too stiff or too damped for the integrator (EA, damping), or a "
+                "tiny simulator max_step_size"
+            )
+        return (
+            "slow steps: a large rendered image, huge rates, or a machine too "
+            "busy to run it"
+        )
+
+
+class LoopMonitor:
+    """The Simulator monitor of a run, set by `simulate_to_outcome`: the
+    run's RunEnding (if any) after every step, the stream (sink.stream and
+    run_dir.heartbeat) and the watchdog about once every STREAM_PERIOD_S of
+    wall time, and the pacing of a paced run. `failure` is the reason of a
+    failure it (or the RunEnding) ended the run with."""
+
+    def __init__(self, simulator, setup: "RunSetup", run_dir=None):
+        self.simulator = simulator
+        self.integrator = simulator.get_integrator()
+        self.system = simulator.get_system()
+        self.ending = setup.monitor
+        self.sink = setup.sink
+        self.run_dir = run_dir
+        self.rate = simulator.get_target_realtime_rate()
+        if self.rate > 0:
+            simulator.set_target_realtime_rate(0.0)  # paced here instead
+        self.watchdog = setup.watchdog if self.rate <= 0 else None
+        self.period = setup.stream_period_s
+        self.own_failure = None
+        self.wall0 = None
+
+    @property
+    def failure(self) -> str | None:
+        if self.own_failure is not None:
+            return self.own_failure
+        return self.ending.failure if self.ending is not None else None
+
+    def _counts(self) -> tuple[int, int]:
+        s = self.simulator
+        events = (
+            s.get_num_publishes()
+            + s.get_num_discrete_updates()
+            + s.get_num_unrestricted_updates()
+        )
+        return self.integrator.get_num_steps_taken(), events
+
+    def start(self) -> None:
+        """Starts the clocks: call after Simulator.Initialize."""
+        self.wall0 = time.perf_counter()
+        self.t0 = self.simulator.get_context().get_time()
+        self.next_stream = self.wall0 + self.period
+        self.window = collections.deque([(self.wall0, self.t0, *self._counts())])
+
+    def stream(self, root_context) -> None:
+        """Writes what the sink has new, and the heartbeat."""
+        self.sink.stream(root_context)
+        if self.run_dir is not None:
+            self.run_dir.heartbeat(root_context.get_time(), self.sink.samples)
+
+    def __call__(self, root_context):
+        if self.ending is not None:
+            status = self.ending(root_context)
+            if status.severity() != EventStatus.Severity.kDidNothing:
+                return status
+        if self.wall0 is None:
+            return EventStatus.DidNothing()  # Initialize's call
+        now = time.perf_counter()
+        if self.rate > 0:
+            now = self._pace(root_context, now)
+        if now >= self.next_stream:
+            self.next_stream = now + self.period
+            self.stream(root_context)
+            if self.watchdog is not None:
+                failure = self._watch(root_context.get_time(), now)
+                if failure is not None:
+                    self.own_failure = failure
+                    return EventStatus.Failed(self.system, failure)
+        return EventStatus.DidNothing()
+
+    def _pace(self, root_context, now: float) -> float:
+        """Sleeps until the wall clock is at the simulated time / rate, in
+        short sleeps (a signal's handler runs between them), streaming on
+        the way. Returns the wall time after."""
+        due = self.wall0 + (root_context.get_time() - self.t0) / self.rate
+        while now < due:
+            time.sleep(min(due - now, PACING_SLEEP_S))
+            now = time.perf_counter()
+            if now >= self.next_stream:
+                self.next_stream = now + self.period
+                self.stream(root_context)
+        return now
+
+    def _watch(self, t: float, now: float) -> str | None:
+        w = self.watchdog
+        window = self.window
+        window.append((now, t, *self._counts()))
+        while len(window) > 2 and window[1][0] <= now - w.window_s:
+            window.popleft()
+        wall_then, t_then, steps_then, events_then = window[0]
+        wall = now - wall_then
+        if wall < w.window_s:
+            return None
+        rate = (t - t_then) / wall
+        if rate >= w.min_real_time_factor:
+            return None
+        steps, events = window[-1][2] - steps_then, window[-1][3] - events_then
+        return (
+            f"too slow: {t - t_then:.3g} s simulated in the last {wall:.0f} s of "
+            f"wall time ({rate:.2g}x real time, below the watchdog's floor of "
+            f"{w.min_real_time_factor:g}x) at t = {t:.4g} s; likely cause: "
+            + w.cause(t - t_then, steps, events)
+        )
+
+
+def without_pacing(scenario):
+    """`scenario` itself, or, if its simulator is paced
+    (simulator.target_realtime_rate > 0), a shallow copy whose simulator is
+    not: for the settling before the loop (settled_state), which pacing is
+    not meant for and where a paced Drake Simulator would sleep in C++, deaf
+    to SIGINT and SIGTERM. Pacing changes no value."""
+    if not scenario.simulator.target_realtime_rate > 0:
+        return scenario
+    config = copy.copy(scenario.simulator)
+    config.target_realtime_rate = 0.0
+    unpaced = copy.copy(scenario)
+    unpaced.simulator = config
+    return unpaced
+
+
 def _one_line(e: BaseException) -> str:
     return " ".join(str(e).split()) or type(e).__name__
 
@@ -264,10 +437,11 @@ class Outcome:
         if before_loop:
             self.failure += ", before the simulation loop"
 
-    def set_failed(self, e: Exception, monitor: RunEnding | None = None) -> None:
+    def set_failed(self, e: Exception, monitor=None) -> None:
         """Records the exception that ended the loop; call it in the except
-        block. A monitor's failure is its reason; any other exception gives
-        its message and keeps its traceback in `error`."""
+        block. A monitor's failure (a RunEnding's or a LoopMonitor's
+        `failure`) is its reason; any other exception gives its message and
+        keeps its traceback in `error`."""
         self.status = "failed"
         if monitor is not None and monitor.failure is not None:
             self.failure = monitor.failure
@@ -317,6 +491,10 @@ class RunSetup:
     sink: SignalSink = dataclasses.field(default_factory=SignalSink)
     # AdvanceTo in this many equal slices (see `advance`).
     slices: int = 100
+    # The speed floor (None: none); a paced run has none.
+    watchdog: Watchdog | None = dataclasses.field(default_factory=Watchdog)
+    # How often, in wall time, the sink writes a chunk and the heartbeat beats.
+    stream_period_s: float = STREAM_PERIOD_S
     # Steps of the way out, in order, after the sink is closed, with signals
     # ignored: each is called with the Outcome and returns a dict of fields
     # to add to it (or None).
@@ -329,27 +507,28 @@ def simulate_to_outcome(
     setup: RunSetup, run_dir: RunDirectory | None = None
 ) -> tuple[Outcome, dict | None]:
     """Initialises the setup's Simulator and advances it to its duration
-    (or until its monitor ends the run), then, on every way out and with
-    SIGINT and SIGTERM ignored: closes the sink, writes the signals it
-    returns to run_dir's signals.npz, takes the on_exit steps and ends
-    run_dir's meta.json with the outcome. Returns (Outcome, the sink's
-    signals or None).
+    (or until its monitor ends the run), streaming the signals as it goes
+    (`LoopMonitor`), then, on every way out and with SIGINT and SIGTERM
+    ignored: closes the sink, writes the signals it returns to run_dir's
+    signals.npz, takes the on_exit steps and ends run_dir's meta.json with
+    the outcome. Returns (Outcome, the sink's signals or None).
 
     An interrupt is caught as a KeyboardInterrupt: Ctrl-C, or SIGTERM if the
     caller is within `sigterm_interrupts`."""
     simulator = setup.simulator
-    if setup.monitor is not None:
-        simulator.set_monitor(setup.monitor)
+    monitor = LoopMonitor(simulator, setup, run_dir)
+    simulator.set_monitor(monitor)
     outcome = Outcome()
     loop_start = cpu_start = None
     try:
         simulator.Initialize()
+        monitor.start()
         loop_start, cpu_start = time.perf_counter(), time.process_time()
         advance(simulator, setup.duration_s, setup.label, setup.slices, setup.sink)
     except KeyboardInterrupt as e:
         outcome.set_interrupted(e)
     except Exception as e:  # a failed run keeps its signals, whatever failed
-        outcome.set_failed(e, setup.monitor)
+        outcome.set_failed(e, monitor)
     if loop_start is not None:
         outcome.wall_time_s = time.perf_counter() - loop_start
         outcome.cpu_time_s = time.process_time() - cpu_start
@@ -362,6 +541,7 @@ def simulate_to_outcome(
         signals = setup.sink.close(root)
         if run_dir is not None and signals is not None:
             run_dir.write_signals(signals)
+        outcome.fields["samples"] = setup.sink.samples
         for step in setup.on_exit:
             outcome.fields.update(step(outcome) or {})
         if run_dir is not None:
@@ -381,28 +561,34 @@ def run_to_directory(
     seed: int,
     prepare: Callable[[RunDirectory], RunSetup],
 ) -> RunDirectory:
-    """Makes the run directory `out` (meta.json says "running" from then
-    on), then `prepare(run_dir)` builds the run (it may add to run_dir.meta)
-    and `simulate_to_outcome` simulates it into the directory; SIGTERM is
-    raised as an interrupt all along. Returns the RunDirectory, whose meta
-    holds the outcome.
+    """Makes the run directory `out` (locked by this process and emptied,
+    run_dir.RunDirectory; meta.json says "running" from then on), then
+    `prepare(run_dir)` builds the run (it may add to run_dir.meta) and
+    `simulate_to_outcome` simulates it into the directory; SIGTERM is raised
+    as an interrupt all along. The lock is released on the way out. Returns
+    the RunDirectory, whose meta holds the outcome.
 
-    Before the simulation loop, an interrupt ends the run "interrupted" (no
-    signals) and any other exception ends it "failed" and is raised again,
-    so that bad input found late still exits 2 with its one line."""
+    A directory another run holds, or a folder that is not a run directory,
+    is refused (ConfigError) before anything is written. Before the
+    simulation loop, an interrupt ends the run "interrupted" (no signals)
+    and any other exception ends it "failed" and is raised again, so that
+    bad input found late still exits 2 with its one line."""
     run_dir = RunDirectory(Path(out), experiment, config, seed)
-    with sigterm_interrupts():
-        try:
-            setup = prepare(run_dir)
-        except KeyboardInterrupt as e:
-            with signals_ignored():
-                outcome = Outcome()
-                outcome.set_interrupted(e, before_loop=True)
-                _finish(run_dir, outcome)
-            return run_dir
-        except BaseException as e:
-            with signals_ignored():
-                run_dir.finish("failed", _one_line(e), error=traceback.format_exc())
-            raise
-        simulate_to_outcome(setup, run_dir)
+    try:
+        with sigterm_interrupts():
+            try:
+                setup = prepare(run_dir)
+            except KeyboardInterrupt as e:
+                with signals_ignored():
+                    outcome = Outcome()
+                    outcome.set_interrupted(e, before_loop=True)
+                    _finish(run_dir, outcome)
+                return run_dir
+            except BaseException as e:
+                with signals_ignored():
+                    run_dir.finish("failed", _one_line(e), error=traceback.format_exc())
+                raise
+            simulate_to_outcome(setup, run_dir)
+    finally:
+        run_dir.release()
     return run_dir

@@ -60,12 +60,14 @@ def setup_plant_demo(
     out_dir=None,
     start: Statics | None = None,
     profile: LengthProfile | None = None,
+    signals_dir=None,
 ) -> RunSetup:
     """Builds the plant demo's diagram and its Simulator at rest at `start`
     (None: assembly.plant_demo.plant_demo_start), with `profile` (None:
     the config's), for the run harness. A given `meshcat` shows the run
     live, at real time; config.record writes out_dir/recording.html (in a
-    Meshcat of its own if none is given)."""
+    Meshcat of its own if none is given). With `signals_dir`, the signals
+    are streamed there in chunks as the run goes (signals.LoggedSignals)."""
     start = start or plant_demo_start(robot, config)
     live = meshcat is not None
     if config.record and meshcat is None:
@@ -93,7 +95,7 @@ def setup_plant_demo(
         simulator,
         config.duration_s,
         "plant-demo",
-        sink=LoggedSignals(h["loggers"]),
+        sink=LoggedSignals(h["loggers"], folder=signals_dir),
         on_exit=on_exit,
     )
 
@@ -131,7 +133,13 @@ def run(config: PlantDemoConfig, out, meshcat=None) -> RunDirectory:
         )
         run_dir.write_meta()
         return setup_plant_demo(
-            robot, config, meshcat, out_dir=run_dir.path, start=start, profile=profile
+            robot,
+            config,
+            meshcat,
+            out_dir=run_dir.path,
+            start=start,
+            profile=profile,
+            signals_dir=run_dir.signals_dir,
         )
 
     return run_to_directory(

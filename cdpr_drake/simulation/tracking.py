@@ -42,6 +42,7 @@ from cdpr_drake.simulation.harness import (
     RunSetup,
     run_to_directory,
     simulate_to_outcome,
+    without_pacing,
 )
 from cdpr_drake.simulation.run_dir import RunDirectory
 from cdpr_drake.simulation.signals import StreamedSignals
@@ -259,7 +260,7 @@ def setup_tracking(
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
     root = simulator.get_mutable_context()
-    x0 = settled_state(scenario, h.models.true_robot, h.initial_lengths)
+    x0 = settled_state(without_pacing(scenario), h.models.true_robot, h.initial_lengths)
     h.plant.GetMyMutableContextFromRoot(root).SetContinuousState(x0)
 
     def on_lap(laps):
