@@ -15,11 +15,15 @@ from cdpr_drake.common.errors import (
     positive_number,
     whole_number,
 )
+from cdpr_drake.model import limits
 from cdpr_drake.model.camera import PoseConfig, pose_config
 from cdpr_drake.model.kinematics import static_tensions
 from cdpr_drake.model.scenario import Scenario, load_with_overrides
 
 TRACK_SHAPES = ("ellipse", "rounded_rectangle")
+
+# The signal stream's in-memory buffer holds this many rows at most.
+MAX_CHUNK_ROWS = 100_000
 
 
 @dataclasses.dataclass
@@ -84,7 +88,7 @@ class FixedTagConfig:
     def validate(self, where: str = "fixed_tag") -> None:
         """Refuses a bad id, pose or margin, naming the field. Its id against
         the robot's tag is TrackingScenario's check."""
-        whole_number(self.tag_id, f"{where}.tag_id", minimum=0)
+        limits.tag_id(self.tag_id, f"{where}.tag_id")
         self.X_WT.validate(f"{where}.X_WT")
         non_negative_number(self.margin_px, f"{where}.margin_px")
 
@@ -152,6 +156,11 @@ class TrackingScenario(Scenario):
                 "camera.mode: tracking supports 'geometric' only (the rendered "
                 "camera has no moving tag)"
             )
+        if self.servo.law != "2.5d":
+            # Its online Π and its streamed features are the 2½D ones.
+            raise ConfigError(
+                f"servo.law: tracking supports '2.5d' only, got {self.servo.law!r}"
+            )
         if self.fixed_tag.tag_id == self.camera.tag_id:
             raise ConfigError(
                 f"fixed_tag.tag_id: expected an id other than the robot's tag "
@@ -165,10 +174,23 @@ class TrackingScenario(Scenario):
         self.track.validate("track")
         self.fixed_tag.validate("fixed_tag")
         positive_number(self.stability_lost_timeout_s, "stability_lost_timeout_s")
-        positive_number(self.stability_check_period_s, "stability_check_period_s")
+        period = positive_number(
+            self.stability_check_period_s, "stability_check_period_s"
+        )
+        if period < 1.0 / limits.MAX_CONTROL_RATE_HZ:
+            raise ConfigError(
+                f"stability_check_period_s: expected at least "
+                f"{1.0 / limits.MAX_CONTROL_RATE_HZ:g} s (a Python check a "
+                f"period, at most as often as the control), got {period!r}"
+            )
         if self.tension_limit_N is not None:
             positive_number(self.tension_limit_N, "tension_limit_N")
-        whole_number(self.chunk_rows, "chunk_rows", minimum=1)
+        rows = whole_number(self.chunk_rows, "chunk_rows", minimum=1)
+        if rows > MAX_CHUNK_ROWS:
+            raise ConfigError(
+                f"chunk_rows: expected at most {MAX_CHUNK_ROWS} (the buffer is "
+                f"allocated whole: 80 MB of the logged columns), got {rows}"
+            )
         e = self.initial_estimate_error_m
         if len(e) != 3:
             raise ConfigError("initial_estimate_error_m: expected 3 numbers")

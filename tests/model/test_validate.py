@@ -16,6 +16,7 @@ from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.camera import CameraConfig, IntrinsicsConfig, PoseConfig
 from cdpr_drake.model.faults import FaultConfig
 from cdpr_drake.model.robot import (
+    DemoProfileConfig,
     PulleyConfig,
     RobotConfig,
     TensionSensorConfig,
@@ -26,6 +27,7 @@ from cdpr_drake.model.scenario import (
     EndConfig,
     ModelErrorConfig,
     Scenario,
+    ServoConfig,
     TcaConfig,
     TdaConfig,
     validate_simulator,
@@ -156,6 +158,11 @@ CASES = [
         dict(pulleys=[PulleyConfig(cable=9)]),
         "robot.pulleys[0].cable",
     ),
+    (DemoProfileConfig, "d", dict(first_cables=[0]), "d.first_cables"),
+    (DemoProfileConfig, "d", dict(second_m=-0.01), "d.second_m"),
+    (DemoProfileConfig, "d", dict(move_m=[0.0]), "d.move_m"),
+    (ServoConfig, "servo", dict(law="vs"), "servo.law"),
+    (ServoConfig, "servo", dict(ibvs_interaction="goal"), "servo.ibvs_interaction"),
     (_fault, "f", dict(kind="meteor"), "f.kind"),
     (_fault, "f", dict(cable=None), "f.cable"),
     (_fault, "f", dict(cable=9), "f.cable"),
