@@ -18,6 +18,7 @@ from cdpr_drake.common.errors import (
 )
 
 # PoseConfig and pose_config were first defined here; importers keep them.
+from cdpr_drake.model import limits
 from cdpr_drake.model.pose import PoseConfig as PoseConfig
 from cdpr_drake.model.pose import pose_config as pose_config
 from cdpr_drake.model.tag import tag_corners_T
@@ -38,9 +39,15 @@ class IntrinsicsConfig:
         """Refuses a bad image size, focal length or principal point, naming
         the field."""
         width = whole_number(self.width, f"{where}.width", minimum=1)
+        limits.image_side(width, f"{where}.width")
         height = whole_number(self.height, f"{where}.height", minimum=1)
-        positive_number(self.fx, f"{where}.fx")
-        positive_number(self.fy, f"{where}.fy")
+        limits.image_side(height, f"{where}.height")
+        limits.focal_length(
+            positive_number(self.fx, f"{where}.fx"), width, f"{where}.fx"
+        )
+        limits.focal_length(
+            positive_number(self.fy, f"{where}.fy"), height, f"{where}.fy"
+        )
         for name, size in (("cx", width), ("cy", height)):
             value = finite_number(getattr(self, name), f"{where}.{name}")
             if not 0 < value < size:
@@ -123,13 +130,20 @@ class CameraConfig:
         systems call it too, for a camera used without a scenario."""
         one_of(self.mode, CAMERA_MODES, f"{where}.mode")
         one_of(self.renderer, RENDERERS, f"{where}.renderer")
-        positive_number(self.period_s, f"{where}.period_s")
+        period = positive_number(self.period_s, f"{where}.period_s")
+        if period < 1.0 / limits.MAX_CAMERA_RATE_HZ:
+            raise ConfigError(
+                f"{where}.period_s: expected at least "
+                f"{1.0 / limits.MAX_CAMERA_RATE_HZ:g} s, a frame rate of at most "
+                f"{limits.MAX_CAMERA_RATE_HZ:g} Hz (a Python detection a frame; "
+                f"high-speed cameras reach 1 kHz), got {self.period_s!r}"
+            )
         self.intrinsics.validate(f"{where}.intrinsics")
         for name in ("X_PC", "X_WT"):
             getattr(self, name).validate(f"{where}.{name}")
         if self.X_CdT is not None:
             self.X_CdT.validate(f"{where}.X_CdT")
-        whole_number(self.tag_id, f"{where}.tag_id", minimum=0)
+        limits.tag_id(self.tag_id, f"{where}.tag_id")
         positive_number(self.tag_size_m, f"{where}.tag_size_m")
         non_negative_number(self.pixel_noise_std_px, f"{where}.pixel_noise_std_px")
         random_seed(self.seed, f"{where}.seed")

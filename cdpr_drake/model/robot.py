@@ -34,6 +34,7 @@ from cdpr_drake.common.errors import (
     positive_number,
     whole_number,
 )
+from cdpr_drake.model import limits
 from cdpr_drake.model.caspr import is_caspr_spec, load_caspr_fields
 from cdpr_drake.model.pose import PoseConfig, has_length, pose_from_xyz_rxyz_deg
 
@@ -56,7 +57,8 @@ class WinchConfig:
         positive_number(
             self.max_acceleration_m_per_s2, f"{where}.max_acceleration_m_per_s2"
         )
-        non_negative_number(self.time_constant_s, f"{where}.time_constant_s")
+        T = non_negative_number(self.time_constant_s, f"{where}.time_constant_s")
+        limits.winch_time_constant(T, f"{where}.time_constant_s")
 
 
 @dataclasses.dataclass
@@ -187,7 +189,7 @@ class RobotConfig:
     def validate(self, where: str = "robot") -> None:
         """Refuses a bad robot with one line naming the field (the checks of
         Robot.from_config, which also makes the arrays)."""
-        _validate(self, where)
+        _plausible(_validate(self, where), where)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -219,7 +221,7 @@ class Robot:
 
     @staticmethod
     def from_config(config: RobotConfig, where: str = "robot") -> "Robot":
-        return _validate(config, where)
+        return _plausible(_validate(config, where), where)
 
     def with_changes(self, **fields) -> "Robot":
         """A copy whose config has `fields` replaced, validated again."""
@@ -339,6 +341,36 @@ def _validate(c: RobotConfig, where: str) -> Robot:
         tension_sensor=c.tension_sensor,
         config=c,
     )
+
+
+def reference_pose(robot: Robot):
+    """The robot's initial_pose, or without one the plant demo's default
+    start: level, under the middle of the exit points, halfway between the
+    floor (z = 0, or the lowest exit point if lower) and the highest one."""
+    if robot.initial_pose is not None:
+        p = robot.initial_pose
+        return pose_from_xyz_rxyz_deg(p.xyz, p.rxyz_deg)
+    lo, hi = robot.p_WA.min(axis=0), robot.p_WA.max(axis=0)
+    xy = (lo[:2] + hi[:2]) / 2
+    z = (min(lo[2], 0.0) + hi[2]) / 2
+    return pose_from_xyz_rxyz_deg([xy[0], xy[1], z], [0.0, 0.0, 0.0])
+
+
+def _plausible(robot: Robot, where: str) -> Robot:
+    """What the simulator can run (model/limits.py) on a robot whose fields
+    are each valid: cables that can hold its weight, cable modes within the
+    integrator's reach at reference_pose, and a warning line for an inertia
+    far from its platform's box."""
+    limits.holds_its_weight(robot.num_cables, robot.max_tension, robot.mass, where)
+    X_WP = reference_pose(robot)
+    pose = "initial_pose" if robot.initial_pose is not None else "the frame's middle"
+    limits.cable_modes_in_reach(
+        robot, X_WP.rotation().matrix(), X_WP.translation(), where, pose
+    )
+    warning = limits.inertia_plausibility(robot, where)
+    if warning is not None:
+        limits.warn_once(warning)
+    return robot
 
 
 def builtin_robots() -> list[str]:

@@ -31,6 +31,7 @@ from cdpr_drake.common.errors import (
     random_seed,
 )
 from cdpr_drake.common.safe_load import read_text
+from cdpr_drake.model import limits
 from cdpr_drake.model.camera import (
     CameraConfig,
     PoseConfig,
@@ -339,8 +340,20 @@ class Scenario:
 
     def _validate_fields(self) -> None:
         """Each field on its own."""
-        positive_number(self.duration_s, "duration_s")
-        positive_number(self.control_rate_hz, "control_rate_hz")
+        limits.plain_name(self.experiment, "experiment")
+        limits.at_most(
+            positive_number(self.duration_s, "duration_s"),
+            limits.MAX_DURATION_S,
+            "duration_s",
+            "s",
+            "11 days; tracking's day-long cap is 86400 s",
+        )
+        limits.rate_at_most(
+            self.control_rate_hz,
+            limits.MAX_CONTROL_RATE_HZ,
+            "control_rate_hz",
+            "a Python update a period; visual servoing's cameras reach 1 kHz",
+        )
         positive_number(self.lambda_gain, "lambda_gain")
         non_negative_number(self.latency_s, "latency_s")
         if self.adaptive is not None:
@@ -355,11 +368,22 @@ class Scenario:
         non_negative_number(self.slack_m, "slack_m", "a length", "m")
         non_negative_number(self.pretension_min_N, "pretension_min_N")
         one_of(self.pretension, PRETENSION, "pretension")
-        non_negative_number(self.settle_s, "settle_s")
+        limits.at_most(
+            non_negative_number(self.settle_s, "settle_s"),
+            limits.MAX_SETTLE_S,
+            "settle_s",
+            "s",
+            "the platform settles on its cables in seconds",
+        )
         self.model_errors.validate("model_errors")
         random_seed(self.seed, "seed")
         if self.log_rate_hz is not None:
-            positive_number(self.log_rate_hz, "log_rate_hz")
+            limits.rate_at_most(
+                self.log_rate_hz,
+                limits.MAX_LOG_RATE_HZ,
+                "log_rate_hz",
+                "six samples a period of the fastest cable mode allowed",
+            )
         self.end.validate("end")
         validate_simulator(self.simulator, "simulator")
 
@@ -437,6 +461,13 @@ class Scenario:
                 f"({tau_max:g} N), got {self.pretension_min_N}"
             )
         X_WP0 = self.initial_pose.to_rigid_transform("initial_pose")
+        limits.cable_modes_in_reach(
+            robot,
+            X_WP0.rotation().matrix(),
+            X_WP0.translation(),
+            "robot",
+            "the scenario's initial_pose",
+        )
         if static_tensions(robot, X_WP0, tau_min=0.0) is None:
             raise ConfigError(
                 f"initial_pose: the cables cannot hold the platform at "
@@ -515,8 +546,9 @@ def validate_simulator(config: SimulatorConfig, where: str = "simulator") -> Non
         GetIntegrationSchemes(),
         f"{where}.integration_scheme",
     )
-    positive_number(config.accuracy, f"{where}.accuracy")
-    positive_number(config.max_step_size, f"{where}.max_step_size")
+    accuracy = positive_number(config.accuracy, f"{where}.accuracy")
+    step = positive_number(config.max_step_size, f"{where}.max_step_size")
+    limits.simulator_step(step, accuracy, where)
     non_negative_number(config.target_realtime_rate, f"{where}.target_realtime_rate")
 
 

@@ -189,7 +189,7 @@ class TrackingScenario(Scenario):
         if rows > MAX_CHUNK_ROWS:
             raise ConfigError(
                 f"chunk_rows: expected at most {MAX_CHUNK_ROWS} (the buffer is "
-                f"allocated whole: 80 MB of the logged columns), got {rows}"
+                f"allocated whole, 8 bytes a logged value), got {rows}"
             )
         e = self.initial_estimate_error_m
         if len(e) != 3:
