@@ -22,6 +22,7 @@ each figure is the best of `repeat` runs.
 
 import contextlib
 import dataclasses
+import math
 import os
 import platform
 import subprocess
@@ -31,6 +32,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
@@ -148,6 +150,10 @@ TARGETS = {
     "reproduce_rendered_process_s": ("<=", 60.0),
     "floor_ratio": ("<=", 3.0),
     "mujoco_ratio": ("<=", 5.0),
+    # E4's loop against the same controller by hand around MuJoCo, and how
+    # far apart their trajectories are.
+    "closed_loop_peer_ratio": ("<=", 0.7),
+    "closed_loop_peer_error_mm": ("<=", 2.0),
     # The camera: rendering plus detection and PnP of one frame.
     "camera_frame_ms": ("<=", 15.0),
 }
@@ -439,7 +445,7 @@ def _sample_times() -> np.ndarray:
     return SAMPLE_PERIOD_S * np.arange(1, n + 1)
 
 
-def _trajectory_error(a, b) -> tuple[float, float]:
+def trajectory_error(a, b) -> tuple[float, float]:
     """Largest (position error m, rotation error deg) between pose samples."""
     dp = np.linalg.norm(a[:, 0:3] - b[:, 0:3], axis=1).max()
     dots = np.abs(np.sum(a[:, 3:7] * b[:, 3:7], axis=1)).clip(0.0, 1.0)
@@ -550,8 +556,8 @@ def mujoco_peer(repeat: int = 3, step: float = PEER_STEP_S) -> dict:
     runs = [mujoco_plant(robot, profile, DURATION_S, step) for _ in range(repeat)]
     mj_wall = min(r[0] for r in runs)
     drake_wall = min(drake_walls)
-    d_err = _trajectory_error(_drake_samples(robot, profile, fixed), ref)
-    m_err = _trajectory_error(runs[0][1], ref)
+    d_err = trajectory_error(_drake_samples(robot, profile, fixed), ref)
+    m_err = trajectory_error(runs[0][1], ref)
     return {
         "step_s": step,
         "sim_time_s": DURATION_S,
@@ -564,6 +570,374 @@ def mujoco_peer(repeat: int = 3, step: float = PEER_STEP_S) -> dict:
         "mujoco_max_error_mm_deg": [1e3 * m_err[0], m_err[1]],
         "drake": "runge_kutta3, fixed step",
         "mujoco": "RK4, fixed step, from a Python loop",
+    }
+
+
+# --- the closed loop against a hand-written one ------------------------------------
+
+
+# The closed-loop peer's MuJoCo step (s), as a user would pick: stiff cables,
+# RK4.
+CLOSED_LOOP_PEER_STEP_S = 0.001
+
+
+def _steps(seconds: float, step: float, what: str) -> int:
+    n = round(seconds / step)
+    if n < 1 or abs(n * step - seconds) > 1e-9 * max(1.0, seconds):
+        raise ValueError(f"{what}: {seconds} s is not a whole number of {step} s steps")
+    return n
+
+
+def closed_loop_peer_run(scenario, step: float = CLOSED_LOOP_PEER_STEP_S):
+    """E4's controller written by hand around MuJoCo's plant: what a user
+    would write instead of the diagram. Returns (loop wall s, loop CPU s,
+    poses (N, 7) [p_WP, quat_WP] at every control instant k T, as logged by
+    the diagram).
+
+    The same start as the diagram's (the true robot settled on the initial
+    lengths), the same models (the true robot in MuJoCo, the nominal one and
+    the nominal camera mount in the controller) and the controller's pure
+    functions at the diagram's rates and latencies: at t_k = k T the camera's
+    frame is the true X_CT; at t_k + latency the pose estimate integrates the
+    last twist (control.se3_exp), and the law takes the features
+    (features.features_from_pose), L̂_s⁻¹ (features.interaction_matrix_inverse),
+    eq. 2, the adjoint (control.adjoint_matrix) and the Jacobian
+    (kinematics.jacobian) at the estimate; the tensions are read every
+    tension period (with the sensors' calibration bias, a constant) and the
+    TCA (tca.tension_correction) acts latency/2 later. Every `step` the
+    first-order winches are integrated exactly over the step for the held
+    command (their acceleration limit as constant acceleration), the
+    tendons' rest lengths, stiffnesses EA/l and taut-only damping are set at
+    the middle of the step, and MuJoCo takes one RK4 step. No camera model,
+    no PnP, no sensor noise: the diagram does those on top."""
+    import mujoco
+
+    from cdpr_drake.assembly.closed_loop import (
+        desired_features,
+        initial_lengths,
+        settled_state,
+    )
+    from cdpr_drake.model.control import (
+        TWIST_SWAP,
+        adjoint_matrix,
+        quaternion_product,
+        rotation_from_theta_u,
+        se3_exp,
+    )
+    from cdpr_drake.model.features import (
+        drake_twist,
+        features_from_pose,
+        interaction_matrix_inverse,
+    )
+    from cdpr_drake.model.kinematics import jacobian
+    from cdpr_drake.model.scenario import make_models
+    from cdpr_drake.model.tca import tension_correction
+    from cdpr_drake.systems.plant import pose_from_state
+    from cdpr_drake.systems.sensors import TensionSensors
+
+    scenario.validate()
+    models = make_models(scenario)
+    true, nominal = models.true_robot, models.nominal_robot
+    l0 = initial_lengths(scenario, true)
+    x0 = settled_state(scenario, true, l0)
+    n_control = _steps(scenario.control_period, step, "control period")
+    n_tension = _steps(scenario.tension_period, step, "tension period")
+    n_latency = _steps(scenario.latency_s, step, "latency_s")
+    n_half = _steps(scenario.latency_s / 2, step, "latency_s / 2")
+    n_total = _steps(scenario.duration_s, step, "duration_s")
+    X_PC = models.true_X_PC
+    X_WT = scenario.camera.X_WT_transform()
+    X_CdT = scenario.camera.X_CdT_transform()
+    s_star = desired_features(scenario)
+    A_d = TWIST_SWAP @ adjoint_matrix(models.nominal_X_PC) @ TWIST_SWAP
+    lam, T = scenario.lambda_gain, scenario.control_period
+    tau_t, k_c, tca_on = (
+        scenario.tca.tau_threshold_N,
+        scenario.tca.k_c,
+        scenario.tca_active,
+    )
+    bias = TensionSensors.from_robot(
+        true, scenario.tension_period, scenario.seed, scenario.ideal
+    ).bias
+    w = true.winch
+    v_max, a_max = w.max_velocity_m_per_s, w.max_acceleration_m_per_s2
+    T_w = w.time_constant_s
+    decay = math.exp(-step / T_w)
+    EA, c = true.EA, true.damping
+
+    model = mujoco.MjModel.from_xml_string(
+        mujoco_model_xml(true, pose_from_state(x0), l0, step)
+    )
+    data = mujoco.MjData(model)
+    data.qpos[0:3] = x0[4:7]
+    data.qpos[3:7] = x0[0:4] / np.linalg.norm(x0[0:4])
+    mujoco.mj_forward(model, data)
+    rest, stiffness, damping = (
+        model.tendon_lengthspring,
+        model.tendon_stiffness,
+        model.tendon_damping,
+    )
+
+    def tensions():
+        # The tendons at the present state (after a step, data holds the
+        # last RK4 stage's).
+        mujoco.mj_fwdPosition(model, data)
+        mujoco.mj_fwdVelocity(model, data)
+        d = data.ten_length
+        tau = EA / l * (d - l) + c * data.ten_velocity
+        return np.where((d > l) & (tau > 0.0), tau, 0.0) + bias
+
+    l, l_dot = l0.copy(), np.zeros(true.num_cables)
+    X_hat = scenario.initial_pose.to_rigid_transform("initial_pose")
+    V_P = np.zeros(6)
+    command_vs = correction = np.zeros(true.num_cables)
+    X_CT = tau_m = u = None
+    changed, limited = True, False
+    half_gain, gap_gain = 0.5 * step, T_w * (1.0 - decay)
+    poses = np.empty((n_total // n_control + 1, 7))
+    start, cpu_start = time.perf_counter(), time.process_time()
+    for n in range(n_total + 1):
+        if n % n_control == 0:
+            poses[n // n_control] = data.qpos[0:7]
+            q = data.qpos[3:7]
+            X_WP = RigidTransform(Quaternion(q / np.linalg.norm(q)), data.qpos[0:3])
+            X_CT = (X_WP @ X_PC).inverse() @ X_WT  # the camera's frame
+        if n % n_tension == 0:
+            tau_m = tensions()
+        if tca_on and n % n_tension == n_half:
+            correction = tension_correction(tau_m, tau_t, k_c)  # eq. 11
+            changed = True
+        if n % n_control == n_latency:
+            dq, dp = se3_exp(V_P, T)  # the estimate, with the last twist
+            R_WP = X_hat.rotation()
+            q = np.array(quaternion_product(R_WP.ToQuaternion().wxyz(), dq))
+            X_hat = RigidTransform(
+                Quaternion(q / np.linalg.norm(q)),
+                X_hat.translation() + R_WP.matrix() @ dp,
+            )
+            s, Z, tu = features_from_pose(X_CT, X_CdT)
+            L_inv = interaction_matrix_inverse(rotation_from_theta_u(tu), s[3], s[4], Z)
+            V_P = A_d @ drake_twist(-lam * (L_inv @ (s - s_star)))  # eq. 2-3
+            command_vs = jacobian(nominal, X_hat) @ V_P  # eq. 5
+            changed = True
+        if n == n_total:
+            break
+        if changed:  # a new command: the winches' target and its step
+            u = np.clip(command_vs + correction, -v_max, v_max)
+            u_step = step * u
+            changed = False
+            # Under a held command |l̇ − u| only shrinks: one check will do
+            # until the limit is reached.
+            limited = bool(np.any(np.abs(l_dot - u) > a_max * T_w))
+        l_start = l
+        gap = l_dot - u
+        if limited:  # the acceleration limit: constant acceleration
+            a = np.clip(-gap / T_w, -a_max, a_max)
+            l = l + step * l_dot + half_gain * step * a
+            l_dot = l_dot + step * a
+            limited = bool(np.any(np.abs(l_dot - u) > a_max * T_w))
+        else:  # exact over the step for the held command
+            l = l + u_step + gap * gap_gain
+            l_dot = u + gap * decay
+        l_mid = 0.5 * (l_start + l)  # second order in the step
+        rest[:, 1] = l_mid
+        np.divide(EA, l_mid, out=stiffness)
+        np.multiply(c, data.ten_length > l_mid, out=damping)
+        mujoco.mj_step(model, data)
+    wall = time.perf_counter() - start
+    cpu = time.process_time() - cpu_start
+    poses[:, 3:7] /= np.linalg.norm(poses[:, 3:7], axis=1, keepdims=True)
+    return wall, cpu, poses
+
+
+def closed_loop_peer(repeat: int = 3, duration: float | None = None) -> dict:
+    """E4 (geometric camera, default logging) through the diagram's loop
+    (closed_loop.simulate) and through closed_loop_peer_run, alternately,
+    `repeat` times each: the best loop wall time of each, their ratio, and
+    how far the two trajectories are apart at the control instants."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return {
+            "skipped": "MuJoCo is not installed (pip install -e '.[bench]'): "
+            "no closed-loop peer"
+        }
+    from cdpr_drake.model.scenario import load_scenario
+    from cdpr_drake.simulation.closed_loop import simulate
+
+    overrides = ["camera.mode=geometric", "record=false"]
+    if duration is not None:
+        overrides.append(f"duration_s={duration}")
+    drake, peer = [], []
+    for _ in range(repeat):
+        signals, outcome, _ = simulate(load_scenario("E4", overrides))
+        if outcome["status"] != "ok":
+            raise RuntimeError(f"E4: {outcome['failure']}")
+        drake.append((outcome["wall_time_s"], outcome["cpu_time_s"]))
+        wall, cpu, poses = closed_loop_peer_run(load_scenario("E4", overrides))
+        peer.append((wall, cpu))
+    ours = np.column_stack([signals["p_WP"], signals["quat_WP"]])
+    n = min(len(ours), len(poses))
+    dp, dtheta = trajectory_error(ours[:n], poses[:n])
+    drake_wall, peer_wall = min(w for w, _ in drake), min(w for w, _ in peer)
+    sim_time = outcome["sim_time_s"]
+    return {
+        "sim_time_s": sim_time,
+        "peer_step_s": CLOSED_LOOP_PEER_STEP_S,
+        "drake_wall_s": drake_wall,
+        "drake_cpu_s": min(c for _, c in drake),
+        "drake_rtf": sim_time / drake_wall,
+        "peer_wall_s": peer_wall,
+        "peer_cpu_s": min(c for _, c in peer),
+        "peer_rtf": sim_time / peer_wall,
+        "closed_loop_peer_ratio": drake_wall / peer_wall,
+        "closed_loop_peer_error_mm": 1e3 * dp,
+        "closed_loop_peer_error_deg": dtheta,
+        "samples_compared": int(n),
+    }
+
+
+# --- where the loop's time goes ------------------------------------------------------
+
+# The LeafSystem methods whose callable arguments are a block's callbacks
+# (output port calcs, event handlers).
+_DECLARES = (
+    "DeclareVectorOutputPort",
+    "DeclareAbstractOutputPort",
+    "DeclarePeriodicDiscreteUpdateEvent",
+    "DeclarePeriodicUnrestrictedUpdateEvent",
+    "DeclarePeriodicPublishEvent",
+    "DeclareInitializationDiscreteUpdateEvent",
+    "DeclareInitializationUnrestrictedUpdateEvent",
+    "DeclareForcedPublishEvent",
+)
+
+
+class _BlockTimer:
+    """Exclusive wall time per block: a callback's time less that of the
+    callbacks it caused (an input port's evaluation runs the upstream
+    block's output calc inside it)."""
+
+    def __init__(self):
+        self.seconds = {}
+        self.calls = {}
+        self._stack = []
+
+    def wrap(self, fn, name=None):
+        def timed(*args, **kwargs):
+            who = name or _block_name(fn, args)
+            frame = [0.0]
+            self._stack.append(frame)
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                elapsed = time.perf_counter() - start
+                self._stack.pop()
+                if self._stack:
+                    self._stack[-1][0] += elapsed
+                self.seconds[who] = self.seconds.get(who, 0.0) + elapsed - frame[0]
+                self.calls[who] = self.calls.get(who, 0) + 1
+
+        return timed
+
+
+def _block_name(fn, args) -> str:
+    owner = getattr(fn, "__self__", None)
+    if owner is None and args and hasattr(args[0], "get_name"):
+        owner = args[0]  # an unbound DoCalcTimeDerivatives
+    if owner is not None and hasattr(owner, "get_name"):
+        return owner.get_name()
+    return fn.__qualname__.split(".")[0]  # a closure: its class
+
+
+@contextlib.contextmanager
+def _timed_blocks(timer: _BlockTimer):
+    """Within the block, every Python LeafSystem built has its callbacks
+    timed by `timer`, and so has the continuous blocks' derivative."""
+    from pydrake.systems.framework import LeafSystem
+
+    from cdpr_drake.systems.plant import CablePlant
+    from cdpr_drake.systems.winches import Winches
+
+    saved = {name: getattr(LeafSystem, name) for name in _DECLARES}
+    derivatives = {cls: cls.DoCalcTimeDerivatives for cls in (CablePlant, Winches)}
+
+    def declaring(declare):
+        def declare_timed(self, *args, **kwargs):
+            args = [timer.wrap(a) if _is_callback(a) else a for a in args]
+            kwargs = {
+                k: timer.wrap(v) if _is_callback(v) else v for k, v in kwargs.items()
+            }
+            return declare(self, *args, **kwargs)
+
+        return declare_timed
+
+    try:
+        for name, declare in saved.items():
+            setattr(LeafSystem, name, declaring(declare))
+        for cls, method in derivatives.items():
+            cls.DoCalcTimeDerivatives = timer.wrap(method)
+        yield
+    finally:
+        for name, declare in saved.items():
+            setattr(LeafSystem, name, declare)
+        for cls, method in derivatives.items():
+            cls.DoCalcTimeDerivatives = method
+
+
+def _is_callback(value) -> bool:
+    return callable(value) and not isinstance(value, type)
+
+
+class _TimedMonitor:
+    def __init__(self, monitor, timer):
+        self._monitor = monitor
+        self._call = timer.wrap(monitor.__call__, "monitor (run harness)")
+
+    def __call__(self, root_context):
+        return self._call(root_context)
+
+    def __getattr__(self, name):
+        return getattr(self._monitor, name)
+
+
+def loop_profile(duration: float | None = None) -> dict:
+    """Where E4's loop (geometric camera, default logging) spends its wall
+    time, block by block: each Fig. 4 block's Python callbacks (output
+    ports, updates, derivatives), exclusive of the upstream callbacks they
+    caused, the run harness's monitor, and the rest, Drake's own work
+    (integrator, events, caches, the C++ systems, the empty derivative of
+    every discrete Python block). Timing every callback adds a little to
+    the loop, so `loop_wall_s` is a little above e4_loop's."""
+    from cdpr_drake.model.scenario import load_scenario
+    from cdpr_drake.simulation.closed_loop import setup_run
+    from cdpr_drake.simulation.harness import simulate_to_outcome
+
+    overrides = ["camera.mode=geometric", "record=false"]
+    if duration is not None:
+        overrides.append(f"duration_s={duration}")
+    timer = _BlockTimer()
+    with _timed_blocks(timer):
+        setup, _ = setup_run(load_scenario("E4", overrides))
+        if setup.monitor is not None:
+            setup.monitor = _TimedMonitor(setup.monitor, timer)
+        timer.seconds.clear()
+        timer.calls.clear()
+        outcome, _ = simulate_to_outcome(setup)
+    loop = outcome.wall_time_s
+    blocks = {
+        name: {"s": s, "calls": timer.calls[name], "share": s / loop}
+        for name, s in sorted(timer.seconds.items(), key=lambda kv: -kv[1])
+    }
+    rest = loop - sum(b["s"] for b in blocks.values())
+    return {
+        "sim_time_s": outcome.sim_time_s,
+        "loop_wall_s": loop,
+        "derivative_evaluations": outcome.num_derivative_evaluations,
+        "blocks": blocks,
+        "drake_s": rest,
+        "drake_share": rest / loop,
     }
 
 
@@ -763,7 +1137,42 @@ def run_benchmarks(repeat: int = 3, quick: bool = False, stream=print) -> dict:
             f"{de[1]:.4f} deg, MuJoCo {me[0]:.3f} mm / {me[1]:.4f} deg"
         )
 
-    pass
+    r["closed_loop_peer"] = cl = closed_loop_peer(repeat)
+    r["closed_loop_peer_ratio"] = cl.get("closed_loop_peer_ratio")
+    r["closed_loop_peer_error_mm"] = cl.get("closed_loop_peer_error_mm")
+    if "skipped" in cl:
+        stream(f"closed-loop peer: skipped: {cl['skipped']}")
+    else:
+        stream(
+            f"closed-loop peer, E4 {cl['sim_time_s']:g} s (the controller's "
+            f"pure functions in a Python loop around MuJoCo, RK4 at "
+            f"{1e3 * cl['peer_step_s']:g} ms): diagram loop {cl['drake_wall_s']:.3f} s "
+            f"({cl['drake_rtf']:.0f}x), peer {cl['peer_wall_s']:.3f} s "
+            f"({cl['peer_rtf']:.0f}x), ratio {cl['closed_loop_peer_ratio']:.2f}: "
+            + verdict("closed_loop_peer_ratio", cl["closed_loop_peer_ratio"])
+        )
+        stream(
+            f"  trajectories apart by at most "
+            f"{cl['closed_loop_peer_error_mm']:.2f} mm / "
+            f"{cl['closed_loop_peer_error_deg']:.3f} deg over "
+            f"{cl['samples_compared']} control instants: "
+            + verdict("closed_loop_peer_error_mm", cl["closed_loop_peer_error_mm"])
+        )
+
+    r["loop_profile"] = lp = loop_profile()
+    stream(
+        f"where E4's loop goes ({lp['sim_time_s']:g} s, {lp['loop_wall_s']:.3f} s "
+        f"with every callback timed), exclusive wall time by block:"
+    )
+    for name, b in lp["blocks"].items():
+        stream(
+            f"  {name:24s} {1e3 * b['s']:7.1f} ms  {100 * b['share']:4.1f} %  "
+            f"{b['calls']:6d} calls"
+        )
+    stream(
+        f"  {'Drake (integrator, events, caches, C++ systems)':24s} "
+        f"{1e3 * lp['drake_s']:7.1f} ms  {100 * lp['drake_share']:4.1f} %"
+    )
 
     cost = measure_recording_cost(repeat=max(1, repeat - 1))
     r["recording"] = cost.to_dict()

@@ -2,8 +2,20 @@
 live in `make bench`, never in timed tests)."""
 
 import numpy as np
+import pytest
 
-from analysis.bench import TARGETS, camera_frame_costs, floor, verdict
+from analysis.bench import (
+    TARGETS,
+    camera_frame_costs,
+    closed_loop_peer_run,
+    floor,
+    loop_profile,
+    trajectory_error,
+    verdict,
+)
+from cdpr_drake.assembly.closed_loop import FIG4_BLOCKS
+from cdpr_drake.model.scenario import load_scenario
+from cdpr_drake.simulation.closed_loop import simulate
 
 
 def test_camera_frame_costs_render_and_find_the_tag():
@@ -26,3 +38,25 @@ def test_verdicts_follow_the_targets():
     assert "camera_frame_ms" in TARGETS
     assert "met" in verdict("camera_frame_ms", 1.0).lower()
     assert "not met" in verdict("camera_frame_ms", 100.0).lower()
+
+
+def test_closed_loop_peer_follows_the_diagram():
+    pytest.importorskip("mujoco")
+    overrides = ["camera.mode=geometric", "record=false", "duration_s=0.2"]
+    signals, outcome, _ = simulate(load_scenario("E4", overrides))
+    _, _, poses = closed_loop_peer_run(load_scenario("E4", overrides))
+    ours = np.column_stack([signals["p_WP"], signals["quat_WP"]])
+    assert poses.shape == ours.shape == (6, 7)
+    np.testing.assert_array_equal(poses[0, 0:3], ours[0, 0:3])  # the same start
+    dp, dtheta = trajectory_error(ours, poses)
+    assert 0.0 < dp < 0.5e-3 and dtheta < 0.2  # two plants, two integrators
+
+
+def test_loop_profile_times_each_block():
+    r = loop_profile(duration=0.2)
+    blocks = r["blocks"]
+    assert set(FIG4_BLOCKS) - {"Camera", "FeatureExtraction"} <= set(blocks)
+    # The servo law updates latency after each of the 5 frames of 0.2 s.
+    assert blocks["VisualServoLaw"]["calls"] == 5
+    assert blocks["CablePlant"]["calls"] >= r["derivative_evaluations"]
+    assert all(b["s"] > 0 for b in blocks.values()) and r["drake_s"] > 0
