@@ -17,6 +17,21 @@ it can only be checked there, since B_i moves with the platform. Whether
 the cables can hold the platform, and whether a controller can servo its
 six degrees of freedom (at least six cables), is for the statics and the
 scenario to say.
+
+The robot as built. Per cable, a robot file may give what the paper's model
+leaves out (absent or zero where unused, as on ACROBOT's file): a swivel
+pulley (`pulley_radius_m`, `pulley_axis_W`, the unit vector along its swivel
+axis the way the cable travels as it enters, and `pulley_fixed_point_W`,
+where it enters, by default the exit point: CASPR's pulley_radius,
+cable_entry_vector and fixed_location; model/pulleys.py), the cable's mass
+per length (`cable_mass_per_length_kg_per_m`: a heavy cable sags, the
+elastic catenary of model/catenary.py) and the winch's calibration
+(`drum_scale` and `length_offset_m`: the unstretched length the drum has
+paid out is drum_scale · l + length_offset_m for the length l it counts).
+The plant simulates them (systems/plant.py); the controller's nominal model
+is `Robot.nominal()`, the same robot without them, as the paper's controller
+had it: a point pulley at pulley_fixed_point_W, massless straight cables,
+drum_scale 1 and offset 0.
 """
 
 import dataclasses
@@ -31,6 +46,7 @@ from cdpr_drake.common.errors import (
     ConfigError,
     finite_number,
     non_negative_number,
+    one_of,
     positive_number,
     whole_number,
 )
@@ -61,18 +77,28 @@ class WinchConfig:
         limits.winch_time_constant(T, f"{where}.time_constant_s")
 
 
+# Where a robot's tension sensors measure: near the platform's anchor points
+# B_i (the paper's robot), or at the winch (the far end of a heavy cable).
+SENSOR_LOCATIONS = ("anchor", "winch")
+
+
 @dataclasses.dataclass
 class TensionSensorConfig:
-    """Tension sensor near B_i: range, accuracy (bias std) and repeatability
-    (noise std), all in N."""
+    """Tension sensors: range, accuracy (bias std) and repeatability (noise
+    std), all in N, and where they measure (SENSOR_LOCATIONS): "anchor",
+    near B_i, or "winch". The two differ only on a heavy cable, by the
+    weight of the cable between them."""
 
     min_N: float = -25.0
     max_N: float = 75.0
     accuracy_N: float = 0.24
     repeatability_N: float = 0.01
+    location: str = "anchor"
 
     def validate(self, where: str = "tension_sensor") -> None:
-        """Refuses a bad range or noise with one line naming the field."""
+        """Refuses a bad range, noise or location with one line naming the
+        field."""
+        one_of(self.location, SENSOR_LOCATIONS, f"{where}.location")
         finite_number(self.min_N, f"{where}.min_N")
         finite_number(self.max_N, f"{where}.max_N")
         if self.min_N >= self.max_N:
@@ -83,11 +109,12 @@ class TensionSensorConfig:
 
 @dataclasses.dataclass
 class PulleyConfig:
-    """A swivel pulley at cable `cable`'s exit (numbered from 1), as CASPR's
-    base_rotating_pulley: the cable enters it at fixed_location_W along
-    cable_entry_vector_W and wraps a pulley of radius_m. Kept for a pulley
-    model; until there is one, the cable leaves from its exit point (a point
-    pulley, which an import puts at fixed_location_W)."""
+    """A swivel pulley at cable `cable`'s exit (numbered from 1), in CASPR's
+    form (base_rotating_pulley): the cable enters it at fixed_location_W
+    along cable_entry_vector_W and wraps a pulley of radius_m. Another way
+    to write the per-cable fields pulley_fixed_point_W, pulley_axis_W and
+    pulley_radius_m of RobotConfig, which a robot gives instead of these
+    (not both)."""
 
     cable: int = 1
     fixed_location_W: list[float] = dataclasses.field(
@@ -178,8 +205,18 @@ class RobotConfig:
     tension_sensor: TensionSensorConfig = dataclasses.field(
         default_factory=TensionSensorConfig
     )
-    # Swivel pulleys at some exits (none: every exit is a fixed point).
+    # Swivel pulleys at some exits in CASPR's form (none: the fields below).
     pulleys: list[PulleyConfig] = dataclasses.field(default_factory=list)
+    # The robot as built (the module's docstring): one number (or one
+    # 3-vector) for every cable, or one per cable; empty: none of it.
+    pulley_radius_m: list[float] = dataclasses.field(default_factory=list)
+    pulley_axis_W: list[list[float]] = dataclasses.field(default_factory=list)
+    pulley_fixed_point_W: list[list[float]] = dataclasses.field(default_factory=list)
+    cable_mass_per_length_kg_per_m: list[float] = dataclasses.field(
+        default_factory=list
+    )
+    drum_scale: list[float] = dataclasses.field(default_factory=list)
+    length_offset_m: list[float] = dataclasses.field(default_factory=list)
     # Where the platform starts by default (plant-demo, and a scenario that
     # sets no initial_pose of its own); xyz in m, ViSP Rxyz in degrees.
     initial_pose: PoseConfig | None = None
@@ -209,10 +246,71 @@ class Robot:
     winch: WinchConfig
     tension_sensor: TensionSensorConfig
     config: RobotConfig
+    # The robot as built (None: none of it, as the paper's model).
+    pulley_radius: np.ndarray | None = None  # (m,) m
+    pulley_axis_W: np.ndarray | None = None  # (m, 3) unit swivel axes
+    p_WF: np.ndarray | None = None  # (m, 3) the pulleys' entry points
+    cable_mass_per_length: np.ndarray | None = None  # (m,) kg/m
+    drum_scale: np.ndarray | None = None  # (m,)
+    length_offset: np.ndarray | None = None  # (m,) m
+
+    def __post_init__(self):
+        m = self.p_WA.shape[0]
+        defaults = dict(
+            pulley_radius=np.zeros(m),
+            pulley_axis_W=np.tile([0.0, 0.0, 1.0], (m, 1)),
+            p_WF=self.p_WA,
+            cable_mass_per_length=np.zeros(m),
+            drum_scale=np.ones(m),
+            length_offset=np.zeros(m),
+        )
+        for name, value in defaults.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
 
     @property
     def num_cables(self) -> int:
         return self.p_WA.shape[0]
+
+    @property
+    def has_pulleys(self) -> bool:
+        """Some cable leaves over a pulley of non-zero radius."""
+        return bool(np.any(self.pulley_radius > 0))
+
+    @property
+    def has_sag(self) -> bool:
+        """Some cable has mass (it sags)."""
+        return bool(np.any(self.cable_mass_per_length > 0))
+
+    @property
+    def is_ideal(self) -> bool:
+        """The paper's model: point pulleys at the exit points, massless
+        straight cables, drum_scale 1 and offset 0 on every cable."""
+        return not (
+            self.has_pulleys
+            or self.has_sag
+            or np.any(self.drum_scale != 1.0)
+            or np.any(self.length_offset != 0.0)
+            or np.any(self.p_WF != self.p_WA)
+        )
+
+    def nominal(self) -> "Robot":
+        """The controller's model of this robot: the same robot with point
+        pulleys at pulley_fixed_point_W (the exit points, unless the file
+        put the pulleys elsewhere), massless straight cables, drum_scale 1
+        and length_offset 0."""
+        if self.is_ideal:
+            return self
+        return self.with_changes(
+            exit_points_W=self.p_WF.tolist(),
+            pulleys=[],
+            pulley_radius_m=[],
+            pulley_axis_W=[],
+            pulley_fixed_point_W=[],
+            cable_mass_per_length_kg_per_m=[],
+            drum_scale=[],
+            length_offset_m=[],
+        )
 
     @property
     def initial_pose(self) -> PoseConfig | None:
@@ -241,7 +339,25 @@ class Robot:
             "max_tension_N": self.max_tension,
             "winch": dataclasses.asdict(self.winch),
             "tension_sensor": dataclasses.asdict(self.tension_sensor),
+            **self.as_built_fields(),
         }
+
+    def as_built_fields(self) -> dict:
+        """The robot-as-built fields in use, by their YAML names, for
+        meta.json (none on the paper's model)."""
+        fields = {}
+        if self.has_pulleys or np.any(self.p_WF != self.p_WA):
+            fields["pulley_radius_m"] = self.pulley_radius.tolist()
+            fields["pulley_axis_W"] = self.pulley_axis_W.tolist()
+            fields["pulley_fixed_point_W"] = self.p_WF.tolist()
+        if self.has_sag:
+            fields["cable_mass_per_length_kg_per_m"] = (
+                self.cable_mass_per_length.tolist()
+            )
+        if np.any(self.drum_scale != 1.0) or np.any(self.length_offset != 0.0):
+            fields["drum_scale"] = self.drum_scale.tolist()
+            fields["length_offset_m"] = self.length_offset.tolist()
+        return fields
 
 
 def _array(value, shape, field: str) -> np.ndarray:
@@ -322,6 +438,7 @@ def _validate(c: RobotConfig, where: str) -> Robot:
         raise ConfigError(f"{where}.platform_size_m: expected positive sizes")
     for i, pulley in enumerate(c.pulleys):
         pulley.validate(f"{where}.pulleys[{i}]", m)
+    as_built = _as_built(c, p_WA, m, where)
     if c.plant_demo is not None:
         c.plant_demo.validate(f"{where}.plant_demo", m)
     c.winch.validate(f"{where}.winch")
@@ -340,6 +457,82 @@ def _validate(c: RobotConfig, where: str) -> Robot:
         winch=c.winch,
         tension_sensor=c.tension_sensor,
         config=c,
+        **as_built,
+    )
+
+
+def _optional_per_cable(value, m, field, default, positive=False, signed=False):
+    """A per-cable list of the robot as built: empty gives `default`; values
+    > 0 if `positive`, any finite value if `signed`, else ≥ 0."""
+    if has_length(value, 0):
+        return np.full(m, float(default))
+    if signed:
+        a = _array(value, (None,), field)
+        if a.size not in (1, m):
+            raise ConfigError(f"{field}: expected 1 or {m} numbers, got {a.size}")
+        return np.full(m, a[0]) if a.size == 1 else a
+    return _per_cable(value, m, field, positive=positive)
+
+
+def _optional_vectors(value, m, field, default) -> np.ndarray:
+    """m × 3 (or one 3-vector for every cable); empty gives `default`."""
+    if has_length(value, 0):
+        return np.array(default, dtype=float)
+    a = _array(value, (None, 3), field)
+    if a.shape[0] == 1:
+        a = np.tile(a, (m, 1))
+    elif a.shape[0] != m:
+        raise ConfigError(f"{field}: expected 1 or {m} vectors, got {a.shape[0]}")
+    return a
+
+
+def _as_built(c: RobotConfig, p_WA, m: int, where: str) -> dict:
+    """The Robot arrays of the robot as built, from the per-cable fields or
+    from `pulleys` (CASPR's form), refusing both at once."""
+    fields = ("pulley_radius_m", "pulley_axis_W", "pulley_fixed_point_W")
+    given = [f for f in fields if not has_length(getattr(c, f), 0)]
+    radius = _optional_per_cable(c.pulley_radius_m, m, f"{where}.pulley_radius_m", 0.0)
+    axis = _optional_vectors(
+        c.pulley_axis_W, m, f"{where}.pulley_axis_W", np.tile([0.0, 0.0, 1.0], (m, 1))
+    )
+    p_WF = _optional_vectors(
+        c.pulley_fixed_point_W, m, f"{where}.pulley_fixed_point_W", p_WA
+    )
+    if c.pulleys and given:
+        raise ConfigError(
+            f"{where}.pulleys: expected either pulleys or {', '.join(given)}, not both"
+        )
+    for pulley in c.pulleys:
+        i = pulley.cable - 1
+        if i >= m:
+            continue  # refused by pulley.validate
+        radius[i] = pulley.radius_m
+        axis[i] = pulley.cable_entry_vector_W
+        p_WF[i] = pulley.fixed_location_W
+    if np.any(radius > 0) and "pulley_axis_W" not in given and not c.pulleys:
+        raise ConfigError(
+            f"{where}.pulley_axis_W: expected the swivel axes of the pulleys "
+            "that pulley_radius_m gives (the way the cable travels as it "
+            "enters each)"
+        )
+    norms = np.linalg.norm(axis, axis=1)
+    if np.any(norms == 0):
+        raise ConfigError(f"{where}.pulley_axis_W: expected non-zero vectors")
+    drum = _optional_per_cable(c.drum_scale, m, f"{where}.drum_scale", 1.0, True)
+    return dict(
+        pulley_radius=radius,
+        pulley_axis_W=axis / norms[:, None],
+        p_WF=p_WF,
+        cable_mass_per_length=_optional_per_cable(
+            c.cable_mass_per_length_kg_per_m,
+            m,
+            f"{where}.cable_mass_per_length_kg_per_m",
+            0.0,
+        ),
+        drum_scale=drum,
+        length_offset=_optional_per_cable(
+            c.length_offset_m, m, f"{where}.length_offset_m", 0.0, signed=True
+        ),
     )
 
 

@@ -32,6 +32,7 @@ from cdpr_drake.common.errors import (
 )
 from cdpr_drake.common.safe_load import read_text
 from cdpr_drake.model import limits
+from cdpr_drake.model.cables import homing_offsets
 from cdpr_drake.model.camera import (
     CameraConfig,
     PoseConfig,
@@ -42,9 +43,13 @@ from cdpr_drake.model.camera import (
 from cdpr_drake.model.control import AdaptiveGain
 from cdpr_drake.model.faults import FaultConfig, validate_faults
 from cdpr_drake.model.features import IBVS_INTERACTIONS, SERVO_LAWS
-from cdpr_drake.model.kinematics import cable_lengths, static_tensions
+from cdpr_drake.model.kinematics import (
+    cable_lengths,
+    static_tensions,
+    unstretched_lengths,
+)
 from cdpr_drake.model.pose import DerivedPose, pose_config
-from cdpr_drake.model.robot import Robot, load_robot
+from cdpr_drake.model.robot import Robot, RobotConfig, load_robot
 from cdpr_drake.model.tda import tension_distribution
 
 # A scalar distribution, as pydrake.common.schema.DistributionVariant in C++.
@@ -149,10 +154,31 @@ class ModelErrorConfig:
     cable_EA_scale: Distribution = dataclasses.field(
         default_factory=lambda: Uniform(min=0.9, max=1.1)
     )
+    # The robot as built, on top of the robot file's values; zero by default
+    # (E1–E6 as before). Per cable: the drum's radius error, a fraction
+    # (drum_scale × (1 + it)), and its zero offset (length_offset_m + it).
+    drum_scale_error: Distribution = 0.0
+    length_offset_error_m: Distribution = 0.0
+    # The true camera's intrinsics errors (each of fx and fy × (1 + it); cx
+    # and cy + it, px) and lens distortion, Brown–Conrady (k1, k2 radial, p1,
+    # p2 tangential, on normalised coordinates); the controller keeps the
+    # nominal pinhole.
+    focal_length_error: Distribution = 0.0
+    principal_point_error_px: Distribution = 0.0
+    distortion_k1: Distribution = 0.0
+    distortion_k2: Distribution = 0.0
+    distortion_p1: Distribution = 0.0
+    distortion_p2: Distribution = 0.0
+    # The image pipeline's latency jitter: each frame is older by a delay
+    # drawn uniformly in [0, this] s (a bound, not a distribution).
+    image_latency_jitter_s: float = 0.0
 
     def validate(self, where: str = "model_errors") -> None:
         """Refuses a distribution that cannot be sampled, naming the field."""
         for f in dataclasses.fields(self):
+            if f.name == "image_latency_jitter_s":
+                non_negative_number(getattr(self, f.name), f"{where}.{f.name}")
+                continue
             validate_distribution(getattr(self, f.name), f"{where}.{f.name}")
 
 
@@ -274,6 +300,11 @@ class Scenario:
         )
     )
     record: bool = True
+    # Changes to the robot file's fields, `field=value` in YAML syntax with
+    # dotted keys, applied in order (`--set robot.FIELD=VALUE` appends one):
+    # the robot as built of this run, which the plant simulates and the
+    # controller's nominal model drops (Robot.nominal).
+    robot_overrides: list[str] = dataclasses.field(default_factory=list)
 
     # --- derived values -----------------------------------------------------
 
@@ -435,7 +466,7 @@ class Scenario:
     def _validate_against_robot(self) -> None:
         """The checks that need the robot: faults, slack cables, τ_t < τ_max,
         an initial pose the cables can hold, a desired tag pose in view."""
-        robot = load_robot_checked(self.robot)
+        robot = scenario_robot(self).nominal()
         m = robot.num_cables
         if m < SERVOED_DOF:
             raise ConfigError(
@@ -593,6 +624,11 @@ def apply_overrides(schema, config, overrides=(), where: str = "scenario"):
         key, value = (part.strip() for part in item.split("=", 1))
         if not key or any(not k for k in key.split(".")):
             raise ConfigError(f"--set: expected a dotted key, got {key!r}")
+        if key.startswith("robot.") and hasattr(config, "robot_overrides"):
+            # A field of the robot file: kept for scenario_robot to apply.
+            config.robot_overrides = [*config.robot_overrides, f"{key[6:]}={value}"]
+            keys |= {"robot_overrides"}
+            continue
         # Nest the dotted key as YAML and load it over the config so far.
         text = ""
         for depth, part in enumerate(key.split(".")):
@@ -730,6 +766,8 @@ class Models:
     nominal_X_PC: RigidTransform
     true_X_PC: RigidTransform
     samples: dict
+    # The true camera's lens and jitter (None: the nominal pinhole).
+    true_camera_lens: "CameraLens | None" = None
 
     def to_meta(self) -> dict:
         """The meta.json fields of both models: the robots, and the camera
@@ -742,8 +780,51 @@ class Models:
         )
 
 
+def scenario_robot(scenario: Scenario) -> Robot:
+    """The scenario's robot as built: its robot file (load_robot_checked)
+    with robot_overrides applied, validated; bad input names the field as
+    robot.FIELD."""
+    robot = load_robot_checked(scenario.robot)
+    if not scenario.robot_overrides:
+        return robot
+    config, _ = apply_overrides(
+        RobotConfig, copy.deepcopy(robot.config), scenario.robot_overrides, "robot"
+    )
+    return Robot.from_config(config)
+
+
+def _pretension_tensions(scenario: Scenario, robot: Robot, X_WP0):
+    """The tensions assembly.closed_loop.initial_lengths pretensions the
+    robot with (its choice of rule), or None where there are none."""
+    if scenario.pretension == "tda":
+        return tension_distribution(
+            robot, X_WP0, scenario.pretension_min_N, tau_ref=scenario.tda.tau_ref_N
+        )
+    return static_tensions(robot, X_WP0, tau_min=scenario.pretension_min_N)
+
+
+def _home(scenario: Scenario, true: Robot, errors) -> Robot:
+    """The true robot as built, homed at the initial pose: the winches count
+    what the paper's model gives for the pretension there
+    (initial_lengths), and the drums' offsets are those that have the
+    platform hold those tensions there (cables.homing_offsets), plus the
+    zero-offset errors."""
+    X_WP0 = scenario.initial_pose.to_rigid_transform("initial_pose")
+    tau = _pretension_tensions(scenario, true, X_WP0)
+    if tau is None:  # initial_lengths refuses it, naming the seed
+        return true
+    counts = unstretched_lengths(true, X_WP0, tau)
+    offsets = homing_offsets(true, X_WP0, tau, counts) + errors
+    return true.with_changes(length_offset_m=offsets.tolist())
+
+
 def make_models(scenario: Scenario) -> Models:
-    nominal = load_robot(scenario.robot)
+    """The nominal robot (the controller's: Robot.nominal of the scenario's
+    robot) and the true robot (the robot as built, with the model errors
+    drawn from the seed, homed at the initial pose); with `ideal`, the
+    nominal robot is the truth as well."""
+    built = scenario_robot(scenario)
+    nominal = built.nominal()
     X_PC = scenario.camera.X_PC_transform()
     if scenario.ideal:
         return Models(nominal, nominal, X_PC, X_PC, samples={})
@@ -762,12 +843,15 @@ def make_models(scenario: Scenario) -> Models:
     dp = draw(e.camera_mount_translation_error_m, (3,))
     drpy = np.radians(draw(e.camera_mount_rotation_error_deg, (3,)))
     ea_scale = draw(e.cable_EA_scale, (m,))
-    true = nominal.with_changes(
+    # Drawn after the others, so that their samples stay those of before.
+    drum = draw(e.drum_scale_error, (m,))
+    offset = draw(e.length_offset_error_m, (m,))
+    lens = _draw_lens(e, draw)
+    changes = dict(
         exit_points_W=(nominal.p_WA + dA).tolist(),
         anchor_points_P=(nominal.p_PB + dB).tolist(),
         cable_EA_N=(nominal.EA * ea_scale).tolist(),
     )
-    true_X_PC = X_PC.multiply(RigidTransform(RollPitchYaw(drpy), dp))
     samples = {
         "exit_point_error_m": dA,
         "anchor_point_error_m": dB,
@@ -775,7 +859,67 @@ def make_models(scenario: Scenario) -> Models:
         "camera_mount_rotation_error_rad": drpy,
         "cable_EA_scale": ea_scale,
     }
-    return Models(nominal, true, X_PC, true_X_PC, samples)
+    if built.is_ideal and not (np.any(drum) or np.any(offset)):
+        true = nominal.with_changes(**changes)
+    else:
+        # The pulleys (per cable) move with their exit points' errors.
+        changes.update(
+            pulleys=[],
+            pulley_radius_m=built.pulley_radius.tolist(),
+            pulley_axis_W=built.pulley_axis_W.tolist(),
+            pulley_fixed_point_W=(built.p_WF + dA).tolist(),
+            drum_scale=(built.drum_scale * (1.0 + drum)).tolist(),
+        )
+        true = _home(scenario, built.with_changes(**changes), offset)
+        samples["drum_scale_error"] = drum
+        samples["length_offset_error_m"] = offset
+    true_X_PC = X_PC.multiply(RigidTransform(RollPitchYaw(drpy), dp))
+    if lens is not None:
+        samples.update(
+            camera_focal_scale=lens.focal_scale,
+            camera_principal_point_error_px=lens.principal_point_px,
+            camera_distortion=lens.distortion,
+        )
+    return Models(nominal, true, X_PC, true_X_PC, samples, lens)
+
+
+@dataclasses.dataclass(frozen=True)
+class CameraLens:
+    """How the true camera differs from its nominal pinhole: fx and fy
+    scaled by focal_scale, the principal point moved by principal_point_px,
+    Brown–Conrady distortion [k1, k2, p1, p2] of the normalised coordinates,
+    and each frame older by a delay uniform in [0, latency_jitter_s]."""
+
+    focal_scale: np.ndarray
+    principal_point_px: np.ndarray
+    distortion: np.ndarray
+    latency_jitter_s: float = 0.0
+
+
+def _draw_lens(e: ModelErrorConfig, draw) -> CameraLens | None:
+    """The true camera's CameraLens, or None for the nominal pinhole without
+    jitter."""
+    lens = dict(
+        focal_scale=1.0 + draw(e.focal_length_error, (2,)),
+        principal_point_px=draw(e.principal_point_error_px, (2,)),
+        distortion=np.concatenate(
+            [
+                draw(e.distortion_k1, (1,)),
+                draw(e.distortion_k2, (1,)),
+                draw(e.distortion_p1, (1,)),
+                draw(e.distortion_p2, (1,)),
+            ]
+        ),
+        latency_jitter_s=float(e.image_latency_jitter_s),
+    )
+    if (
+        np.all(lens["focal_scale"] == 1.0)
+        and not np.any(lens["principal_point_px"])
+        and not np.any(lens["distortion"])
+        and lens["latency_jitter_s"] == 0.0
+    ):
+        return None
+    return CameraLens(**lens)
 
 
 def tension_management_overrides(mode) -> list[str]:

@@ -352,10 +352,685 @@ core_winches(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_RETURN_NONE;
 }
 
+/* --- The robot as built (plant.py's _dynamics_real) -------------------------
+ *
+ * Swivel pulleys (model/pulleys.py: pulley_exit), heavy elastic cables
+ * (model/catenary.py: solve_span and its helpers) and the drums'
+ * calibration. Each function below repeats its Python reference formula
+ * for formula, in the same order, so that the two agree to rounding.
+ *
+ * The packed constants (plant.pack_real_robot): the HEADER of pack_robot,
+ * then per cable [F_i (3, W), B_i (3, P), EA_i, c_i, r_i, e_i (3), w_i,
+ * drum_scale_i, length_offset_i, 0]. Keep in step with PER_CABLE_REAL. */
+#define PER_CABLE_REAL 16
+
+/* catenary.py's constants. */
+#define TOLERANCE_PER_M 1e-12
+#define FAST_ITERATIONS 16
+#define FAST_HALVINGS 12
+#define MAX_ITERATIONS 60
+#define VERTICAL_SPAN_M 1e-12
+
+static void
+normal_to(const double *e, double *n)
+{
+    const double ex = e[0], ey = e[1], ez = e[2];
+    const double ax = fabs(ex), ay = fabs(ey), az = fabs(ez);
+    double nx, ny, nz;
+    if (ax <= ay && ax <= az) {
+        nx = 0.0, ny = ez, nz = -ey;
+    }
+    else if (ay <= az) {
+        nx = -ez, ny = 0.0, nz = ex;
+    }
+    else {
+        nx = ey, ny = -ex, nz = 0.0;
+    }
+    const double k = sqrt(nx * nx + ny * ny + nz * nz);
+    n[0] = nx / k;
+    n[1] = ny / k;
+    n[2] = nz / k;
+}
+
+/* pulleys.pulley_exit: C into out[0:3], returns β. */
+static double
+pulley_exit(const double *F, const double *e, double r, double Bx, double By,
+            double Bz, double *out)
+{
+    const double fx = F[0], fy = F[1], fz = F[2];
+    const double ex = e[0], ey = e[1], ez = e[2];
+    if (r == 0.0) {
+        out[0] = fx;
+        out[1] = fy;
+        out[2] = fz;
+        return 0.0;
+    }
+    const double gx = Bx - fx, gy = By - fy, gz = Bz - fz;
+    const double ge = gx * ex + gy * ey + gz * ez;
+    const double nx = gx - ge * ex, ny = gy - ge * ey, nz = gz - ge * ez;
+    double n = sqrt(nx * nx + ny * ny + nz * nz);
+    double u[3];
+    if (n > 0.0) {
+        u[0] = nx / n;
+        u[1] = ny / n;
+        u[2] = nz / n;
+    }
+    else {
+        normal_to(e, u);
+        n = 0.0;
+    }
+    const double b_u = n - r, b_e = ge;
+    const double d = sqrt(b_u * b_u + b_e * b_e);
+    const double ratio = d > r ? r / d : 1.0;
+    const double beta = M_PI - acos(ratio) - atan2(b_e, b_u);
+    const double cb = cos(beta), sb = sin(beta);
+    const double cu = r * (1.0 - cb), ce = r * sb;
+    out[0] = fx + cu * u[0] + ce * ex;
+    out[1] = fy + cu * u[1] + ce * ey;
+    out[2] = fz + cu * u[2] + ce * ez;
+    return beta;
+}
+
+typedef struct {
+    double H, V, L;
+    int iterations;
+} span_t;
+
+/* The span's data: what _residual's closures read. */
+typedef struct {
+    double h, v, l, EA, w, arc;
+} span_problem;
+
+static inline double
+norm2(double a, double b)
+{
+    return sqrt(a * a + b * b);
+}
+
+/* catenary._span_length: L, and dL/dT_C into *dL_dT. */
+static inline double
+span_length(double l, double arc, double T_C, double EA, double *dL_dT)
+{
+    if (arc == 0.0) {
+        *dL_dT = 0.0;
+        return l;
+    }
+    const double c = 1.0 / (1.0 + T_C / EA);
+    *dL_dT = arc * c * c / EA;
+    return l - arc * c;
+}
+
+/* catenary._residual: r[2] and, if J is not NULL, J[4]. */
+static void
+residual(double H, double V, const span_problem *p, double *r, double *J)
+{
+    const double h = p->h, v = p->v, l = p->l, EA = p->EA, w = p->w;
+    const double arc = p->arc;
+    const double T_C = sqrt(H * H + V * V);
+    double dL_dT;
+    const double L = span_length(l, arc, T_C, EA, &dL_dT);
+    /* catenary._integrals */
+    const double V_B = V + w * L;
+    const double Ta = sqrt(H * H + V * V);
+    const double T_B = sqrt(H * H + V_B * V_B);
+    const double P = L * (V + V_B) / (Ta + T_B);
+    const double S = P / (Ta * T_B);
+    double G, Q;
+    if (V * V_B > 0.0) {
+        const double k = (V + V_B) / (V_B * Ta + V * T_B);
+        const double q = w * L * k;
+        G = L * k * (q != 0.0 ? asinh(q) / q : 1.0);
+        Q = H * H * L * k / (Ta * T_B);
+    }
+    else {
+        G = (asinh(V_B / H) - asinh(V / H)) / w;
+        Q = (V_B / T_B - V / Ta) / w;
+    }
+    const double x = H * L / EA + H * G;
+    const double z = (V * L + 0.5 * w * L * L) / EA + P;
+    r[0] = x - h;
+    r[1] = z - v;
+    if (!J) {
+        return;
+    }
+    const double j11 = L / EA + G - Q;
+    const double j12 = -H * S;
+    const double j22 = L / EA + Q;
+    if (dL_dT != 0.0) {
+        const double x_L = H / EA + H / T_B;
+        const double z_L = V_B / EA + V_B / T_B;
+        const double L_H = dL_dT * H / T_C, L_V = dL_dT * V / T_C;
+        J[0] = j11 + x_L * L_H;
+        J[1] = j12 + x_L * L_V;
+        J[2] = j12 + z_L * L_H;
+        J[3] = j22 + z_L * L_V;
+        return;
+    }
+    J[0] = j11;
+    J[1] = j12;
+    J[2] = j12;
+    J[3] = j22;
+}
+
+/* catenary.cold_guess */
+static void
+cold_guess(double h, double v, double L, double EA, double w, double *H,
+           double *V)
+{
+    const double chord = sqrt(h * h + v * v);
+    if (chord > L && isfinite(EA)) {
+        const double T = EA * (chord - L) / L;
+        const double a = T * h / chord, b = 1e-9 * (T + w * L);
+        *H = b > a ? b : a; /* Python's max(a, b) */
+        *V = T * v / chord - 0.5 * w * L;
+        return;
+    }
+    double lam;
+    if (L * L - v * v > h * h * (1.0 + 1e-12)) {
+        lam = sqrt(3.0 * ((L * L - v * v) / (h * h) - 1.0));
+    }
+    else {
+        lam = 0.2;
+    }
+    lam = lam < 700.0 ? lam : 700.0;
+    *H = w * h / (2.0 * lam);
+    *V = 0.5 * w * (v / tanh(lam) - L);
+}
+
+/* catenary._safeguarded_newton, f writing (value, slope). */
+typedef void (*scalar_fn)(double t, void *ctx, double *value, double *slope);
+
+static double
+safeguarded_newton(scalar_fn f, void *ctx, double t, double step, double tol,
+                   int *iterations, int *ok)
+{
+    double value, slope, dummy;
+    f(t, ctx, &value, &slope);
+    double lo = t, hi = t, f_lo = value, f_hi = value;
+    int n = 0;
+    while (f_lo > 0.0 && n < 200) {
+        const double lo_new = lo - step * ldexp(1.0, n);
+        hi = lo;
+        f_hi = f_lo;
+        lo = lo_new;
+        f(lo, ctx, &f_lo, &dummy);
+        n++;
+    }
+    while (f_hi < 0.0 && n < 400) {
+        const double hi_new = hi + step * ldexp(1.0, n);
+        lo = hi;
+        f_lo = f_hi;
+        hi = hi_new;
+        f(hi, ctx, &f_hi, &dummy);
+        n++;
+    }
+    if (!(f_lo <= 0.0 && 0.0 <= f_hi)) {
+        *iterations = n;
+        *ok = 0;
+        return t;
+    }
+    if (!(lo <= t && t <= hi)) {
+        t = 0.5 * (lo + hi);
+        f(t, ctx, &value, &slope);
+    }
+    for (int i = 0; i < 4 * MAX_ITERATIONS; i++) {
+        if (fabs(value) <= tol) {
+            *iterations = n + i;
+            *ok = 1;
+            return t;
+        }
+        if (value > 0.0) {
+            hi = t;
+        }
+        else {
+            lo = t;
+        }
+        const double t_new = slope > 0.0 ? t - value / slope : 0.5 * (lo + hi);
+        t = (lo < t_new && t_new < hi) ? t_new : 0.5 * (lo + hi);
+        f(t, ctx, &value, &slope);
+        if (hi - lo <= 1e-15 * (fabs(lo) + fabs(hi))) {
+            *iterations = n + i;
+            *ok = fabs(value) <= tol;
+            return t;
+        }
+    }
+    *iterations = n + 4 * MAX_ITERATIONS;
+    *ok = 0;
+    return t;
+}
+
+/* _nested_solve's closures. */
+typedef struct {
+    const span_problem *p;
+    double H; /* z_of_V's H_ */
+    double V; /* state["V"] */
+    double tol;
+    long iterations;
+} nested_ctx;
+
+static void
+inner_f(double V, void *ctx, double *value, double *slope)
+{
+    nested_ctx *c = (nested_ctx *)ctx;
+    double r[2], J[4];
+    residual(c->H, V, c->p, r, J);
+    *value = r[1];
+    *slope = J[3];
+}
+
+static void
+outer_g(double eta, void *ctx, double *value, double *slope)
+{
+    nested_ctx *c = (nested_ctx *)ctx;
+    const double H = exp(eta);
+    c->H = H;
+    int n, ok;
+    const double V = safeguarded_newton(inner_f, c, c->V, 1.0 + fabs(c->V),
+                                        0.1 * c->tol, &n, &ok);
+    c->V = V;
+    c->iterations += n;
+    double r[2], J[4];
+    residual(H, V, c->p, r, J);
+    const double dx_dH = J[0] - J[1] * J[2] / J[3];
+    *value = r[0];
+    *slope = H * dx_dH;
+}
+
+static span_t
+nested_solve(double H, double V, const span_problem *p, double tol, int spent)
+{
+    nested_ctx c = {p, H, V, tol, spent};
+    int n, ok;
+    const double eta = safeguarded_newton(outer_g, &c, log(H), 1.0, tol, &n, &ok);
+    H = exp(eta);
+    V = c.V;
+    double r[2];
+    residual(H, V, p, r, NULL);
+    ok = ok && norm2(r[0], r[1]) <= 10.0 * tol;
+    double dummy;
+    span_t s = {H, V, span_length(p->l, p->arc, norm2(H, V), p->EA, &dummy),
+                ok ? (int)(c.iterations + n) : -1};
+    return s;
+}
+
+/* catenary.vertical_span's f */
+static void
+vertical_f(const span_problem *p, double V, double *r, double *slope, double *L)
+{
+    const double l = p->l, arc = p->arc, EA = p->EA, w = p->w, v = p->v;
+    double dL_dT;
+    const double Lv = span_length(l, arc, fabs(V), EA, &dL_dT);
+    const double V_B = V + w * Lv;
+    double P, dP_dV, dP_dL;
+    if (V >= 0.0) {
+        P = Lv, dP_dV = 0.0, dP_dL = 1.0;
+    }
+    else if (V_B <= 0.0) {
+        P = -Lv, dP_dV = 0.0, dP_dL = -1.0;
+    }
+    else {
+        P = (V + V_B) / w, dP_dV = 2.0 / w, dP_dL = 1.0;
+    }
+    const double z = (V * Lv + 0.5 * w * Lv * Lv) / EA + P;
+    const double dz_dL = V_B / EA + dP_dL;
+    const double dL_dV = dL_dT * (V > 0.0 ? 1.0 : -1.0);
+    *r = z - v;
+    *slope = Lv / EA + dP_dV + dz_dL * dL_dV;
+    *L = Lv;
+}
+
+static span_t
+vertical_span(const span_problem *p)
+{
+    const double l = p->l, EA = p->EA, w = p->w, v = p->v;
+    const double tol = TOLERANCE_PER_M * (1.0 + l);
+    const double scale =
+        w * l + (isfinite(EA) ? EA * fabs(fabs(v) - l) / l : 1.0) + 1.0;
+    double lo = -scale, hi = scale, r, slope, L;
+    for (int k = 0; k < 100; k++) {
+        vertical_f(p, lo, &r, &slope, &L);
+        if (!(r > 0.0)) {
+            break;
+        }
+        lo *= 4.0;
+    }
+    for (int k = 0; k < 100; k++) {
+        vertical_f(p, hi, &r, &slope, &L);
+        if (!(r < 0.0)) {
+            break;
+        }
+        hi *= 4.0;
+    }
+    double V = 0.5 * (lo + hi);
+    for (int i = 0; i < 4 * MAX_ITERATIONS; i++) {
+        vertical_f(p, V, &r, &slope, &L);
+        if (fabs(r) <= tol) {
+            span_t s = {0.0, V, L, i};
+            return s;
+        }
+        if (r > 0.0) {
+            hi = V;
+        }
+        else {
+            lo = V;
+        }
+        const double step = slope > 0.0 ? V - r / slope : 0.5 * (lo + hi);
+        V = (lo < step && step < hi) ? step : 0.5 * (lo + hi);
+    }
+    vertical_f(p, V, &r, &slope, &L);
+    span_t s = {0.0, V, L, -1};
+    return s;
+}
+
+/* catenary.solve_span */
+static span_t
+solve_span(const span_problem *p, double gH, double gV)
+{
+    if (p->h <= VERTICAL_SPAN_M) {
+        return vertical_span(p);
+    }
+    const double l = p->l, arc = p->arc, EA = p->EA;
+    const double tol = TOLERANCE_PER_M * (1.0 + l);
+    double H, V, dummy;
+    if (gH > 0.0 && isfinite(gV)) {
+        H = gH, V = gV;
+    }
+    else {
+        cold_guess(p->h, p->v, span_length(l, arc, 0.0, EA, &dummy), EA, p->w,
+                   &H, &V);
+    }
+    double res[2], J[4];
+    residual(H, V, p, res, J);
+    double nrm = norm2(res[0], res[1]);
+    for (int iteration = 0; iteration < FAST_ITERATIONS + 1; iteration++) {
+        if (nrm <= tol) {
+            span_t s = {H, V, span_length(l, arc, norm2(H, V), EA, &dummy),
+                        iteration};
+            return s;
+        }
+        if (iteration == FAST_ITERATIONS) {
+            break;
+        }
+        const double a = J[0] * H, b = J[1], c = J[2] * H, d = J[3];
+        const double det = a * d - b * c;
+        if (det <= 0.0 || !isfinite(det)) {
+            break;
+        }
+        double d_eta = -(d * res[0] - b * res[1]) / det;
+        const double d_V = -(a * res[1] - c * res[0]) / det;
+        /* Python's max(-8.0, min(8.0, d_eta)) */
+        d_eta = d_eta < 8.0 ? d_eta : 8.0;
+        d_eta = d_eta > -8.0 ? d_eta : -8.0;
+        double t = 1.0, H_new = H, V_new = V, r_new[2], J_new[4], n_new = nrm;
+        int accepted = 0;
+        for (int k = 0; k < FAST_HALVINGS; k++) {
+            H_new = H * exp(t * d_eta);
+            V_new = V + t * d_V;
+            residual(H_new, V_new, p, r_new, J_new);
+            n_new = norm2(r_new[0], r_new[1]);
+            if (n_new < nrm || n_new <= tol) {
+                accepted = 1;
+                break;
+            }
+            t *= 0.5;
+        }
+        if (!accepted) {
+            break;
+        }
+        H = H_new, V = V_new, nrm = n_new;
+        res[0] = r_new[0], res[1] = r_new[1];
+        memcpy(J, J_new, sizeof J);
+    }
+    return nested_solve(H, V, p, tol, FAST_ITERATIONS);
+}
+
+/* The plant as built: plant.py's _dynamics_real (and _rigid_body). warm
+ * holds each cable's last (H, V_C), read and written. */
+static void
+plant_real(const double *P, Py_ssize_t m, const double *x, const double *l,
+           double *warm, double *xdot, double *tension, double *tension_winch)
+{
+    double qw = x[0], qx = x[1], qy = x[2], qz = x[3];
+    const double px = x[4], py = x[5], pz = x[6];
+    const double wx = x[7], wy = x[8], wz = x[9];
+    const double vx = x[10], vy = x[11], vz = x[12];
+    const double n = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz);
+    qw = qw * n;
+    qx = qx * n;
+    qy = qy * n;
+    qz = qz * n;
+    const double r00 = 1 - 2 * (qy * qy + qz * qz);
+    const double r01 = 2 * (qx * qy - qz * qw);
+    const double r02 = 2 * (qx * qz + qy * qw);
+    const double r10 = 2 * (qx * qy + qz * qw);
+    const double r11 = 1 - 2 * (qx * qx + qz * qz);
+    const double r12 = 2 * (qy * qz - qx * qw);
+    const double r20 = 2 * (qx * qz - qy * qw);
+    const double r21 = 2 * (qy * qz + qx * qw);
+    const double r22 = 1 - 2 * (qx * qx + qy * qy);
+    const double *com = P + 2;
+    const double cx = r00 * com[0] + r01 * com[1] + r02 * com[2];
+    const double cy = r10 * com[0] + r11 * com[1] + r12 * com[2];
+    const double cz = r20 * com[0] + r21 * com[1] + r22 * com[2];
+
+    double fx = 0.0, fy = 0.0, fz = 0.0;
+    double tx = 0.0, ty = 0.0, tz = 0.0;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        const double *k = P + HEADER + PER_CABLE_REAL * i;
+        const double *F = k, *e = k + 9;
+        const double bx = k[3], by = k[4], bz = k[5];
+        const double EA = k[6], c = k[7], r = k[8], w = k[12];
+        const double scale = k[13], offset = k[14];
+        const double rx = r00 * bx + r01 * by + r02 * bz;
+        const double ry = r10 * bx + r11 * by + r12 * bz;
+        const double rz = r20 * bx + r21 * by + r22 * bz;
+        const double Bx = px + rx, By = py + ry, Bz = pz + rz;
+        const double lt = scale * l[i] + offset;
+        double C[3];
+        const double beta = pulley_exit(F, e, r, Bx, By, Bz, C);
+        const double dx = Bx - C[0], dy = By - C[1], dz = Bz - C[2];
+        const double d = sqrt(dx * dx + dy * dy + dz * dz);
+        const double arc = r * beta;
+        const double inv_d = d > 0.0 ? 1.0 / d : 0.0;
+        const double ux = dx * inv_d, uy = dy * inv_d, uz = dz * inv_d;
+        const double d_dot = ux * (vx + wy * rz - wz * ry) +
+                             uy * (vy + wz * rx - wx * rz) +
+                             uz * (vz + wx * ry - wy * rx);
+        const int taut = !(arc + d <= lt);
+        double tau, tau_w, gx, gy, gz;
+        if (w == 0.0) {
+            tau = taut ? EA / lt * (arc + d - lt) + c * d_dot : 0.0;
+            if (!(tau > 0.0)) {
+                tau = 0.0;
+            }
+            tau_w = tau;
+            gx = -tau * ux, gy = -tau * uy, gz = -tau * uz;
+        }
+        else if (!(lt < INFINITY)) {
+            tau = tau_w = gx = gy = gz = 0.0;
+        }
+        else {
+            const double h = sqrt(dx * dx + dy * dy);
+            const span_problem prob = {h, dz, lt, EA, w, arc};
+            const span_t span = solve_span(&prob, warm[2 * i], warm[2 * i + 1]);
+            warm[2 * i] = span.H;
+            warm[2 * i + 1] = span.V;
+            const double H = span.H, V_B = span.V + w * span.L;
+            tau = sqrt(H * H + V_B * V_B);
+            tau_w = sqrt(H * H + span.V * span.V);
+            double ghx = 0.0, ghy = 0.0;
+            if (h > 0.0) {
+                ghx = -H * dx / h;
+                ghy = -H * dy / h;
+            }
+            double kd = 1.0;
+            if (taut) {
+                const double damped = tau + c * d_dot;
+                kd = damped > 0.0 ? damped / tau : 0.0;
+                const double tw = tau_w + c * d_dot;
+                tau_w = 0.0 > tw ? 0.0 : tw; /* Python's max(tw, 0.0) */
+                tau = tau * kd;
+            }
+            gx = kd * ghx, gy = kd * ghy, gz = -kd * V_B;
+        }
+        if (tension) {
+            tension[i] = tau;
+        }
+        if (tension_winch) {
+            tension_winch[i] = tau_w;
+        }
+        fx += gx;
+        fy += gy;
+        fz += gz;
+        const double ex = rx - cx, ey = ry - cy, ez = rz - cz;
+        tx += ey * gz - ez * gy;
+        ty += ez * gx - ex * gz;
+        tz += ex * gy - ey * gx;
+    }
+    if (!xdot) {
+        return;
+    }
+    /* plant.py's _rigid_body */
+    const double *I = P + 5, *Iinv = P + 14;
+    const double ox = r00 * wx + r10 * wy + r20 * wz;
+    const double oy = r01 * wx + r11 * wy + r21 * wz;
+    const double oz = r02 * wx + r12 * wy + r22 * wz;
+    const double hx = I[0] * ox + I[1] * oy + I[2] * oz;
+    const double hy = I[3] * ox + I[4] * oy + I[5] * oz;
+    const double hz = I[6] * ox + I[7] * oy + I[8] * oz;
+    const double mx = r00 * tx + r10 * ty + r20 * tz - (oy * hz - oz * hy);
+    const double my = r01 * tx + r11 * ty + r21 * tz - (oz * hx - ox * hz);
+    const double mz = r02 * tx + r12 * ty + r22 * tz - (ox * hy - oy * hx);
+    const double ax_ = Iinv[0] * mx + Iinv[1] * my + Iinv[2] * mz;
+    const double ay_ = Iinv[3] * mx + Iinv[4] * my + Iinv[5] * mz;
+    const double az_ = Iinv[6] * mx + Iinv[7] * my + Iinv[8] * mz;
+    const double alx = r00 * ax_ + r01 * ay_ + r02 * az_;
+    const double aly = r10 * ax_ + r11 * ay_ + r12 * az_;
+    const double alz = r20 * ax_ + r21 * ay_ + r22 * az_;
+    const double inv_m = 1.0 / P[1];
+    const double *g = P + 23;
+    const double acx = fx * inv_m + g[0];
+    const double acy = fy * inv_m + g[1];
+    const double acz = fz * inv_m + g[2];
+    const double wcx = wy * cz - wz * cy;
+    const double wcy = wz * cx - wx * cz;
+    const double wcz = wx * cy - wy * cx;
+    xdot[0] = -0.5 * (wx * qx + wy * qy + wz * qz);
+    xdot[1] = 0.5 * (wx * qw + wy * qz - wz * qy);
+    xdot[2] = 0.5 * (wy * qw + wz * qx - wx * qz);
+    xdot[3] = 0.5 * (wz * qw + wx * qy - wy * qx);
+    xdot[4] = vx;
+    xdot[5] = vy;
+    xdot[6] = vz;
+    xdot[7] = alx;
+    xdot[8] = aly;
+    xdot[9] = alz;
+    xdot[10] = acx - (aly * cz - alz * cy) - (wy * wcz - wz * wcy);
+    xdot[11] = acy - (alz * cx - alx * cz) - (wz * wcx - wx * wcz);
+    xdot[12] = acz - (alx * cy - aly * cx) - (wx * wcy - wy * wcx);
+}
+
+PyDoc_STRVAR(plant_real_doc,
+             "plant_real(params, x, l, warm, xdot, tension, tension_winch) -> "
+             "None\n\n"
+             "CablePlant's derivative for a robot as built (pulleys, heavy\n"
+             "cables, drum calibration): the 13 state derivatives into xdot,\n"
+             "the tensions at B_i and at the winch into tension and\n"
+             "tension_winch (each output may be None). warm (2m) holds each\n"
+             "heavy cable's last (H, V_C), NaN for none, and is updated.\n"
+             "params is plant.pack_real_robot(...). All arrays are float64\n"
+             "and C-contiguous.");
+
+static PyObject *
+core_plant_real(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError,
+                        "plant_real(params, x, l, warm, xdot, tension, "
+                        "tension_winch): 7 arguments");
+        return NULL;
+    }
+    Py_buffer vp, vx, vl, vw, vd, vt, vtw;
+    const int want_xdot = args[4] != Py_None, want_tension = args[5] != Py_None;
+    const int want_winch = args[6] != Py_None;
+    if (get_vector(args[0], &vp, -1, 0, "params") != 0) {
+        return NULL;
+    }
+    const Py_ssize_t len = vp.len / 8;
+    const double *Pp = (const double *)vp.buf;
+    const double mf = len > 0 ? Pp[0] : -1.0;
+    const Py_ssize_t m = (mf >= 0.0 && mf <= 1e6) ? (Py_ssize_t)mf : -1;
+    if (len < HEADER || m < 0 || (double)m != mf ||
+        len != HEADER + PER_CABLE_REAL * m) {
+        PyErr_SetString(PyExc_ValueError,
+                        "params: not a packed robot as built (see "
+                        "plant.pack_real_robot)");
+        PyBuffer_Release(&vp);
+        return NULL;
+    }
+    if (get_vector(args[1], &vx, NUM_STATES, 0, "x") != 0) {
+        goto fail_p;
+    }
+    if (get_vector(args[2], &vl, m, 0, "l") != 0) {
+        goto fail_x;
+    }
+    if (get_vector(args[3], &vw, 2 * m, 1, "warm") != 0) {
+        goto fail_l;
+    }
+    if (want_xdot && get_vector(args[4], &vd, NUM_STATES, 1, "xdot") != 0) {
+        goto fail_w;
+    }
+    if (want_tension && get_vector(args[5], &vt, m, 1, "tension") != 0) {
+        goto fail_d;
+    }
+    if (want_winch && get_vector(args[6], &vtw, m, 1, "tension_winch") != 0) {
+        goto fail_t;
+    }
+    plant_real(Pp, m, (const double *)vx.buf, (const double *)vl.buf,
+               (double *)vw.buf, want_xdot ? (double *)vd.buf : NULL,
+               want_tension ? (double *)vt.buf : NULL,
+               want_winch ? (double *)vtw.buf : NULL);
+    if (want_winch) {
+        PyBuffer_Release(&vtw);
+    }
+    if (want_tension) {
+        PyBuffer_Release(&vt);
+    }
+    if (want_xdot) {
+        PyBuffer_Release(&vd);
+    }
+    PyBuffer_Release(&vw);
+    PyBuffer_Release(&vl);
+    PyBuffer_Release(&vx);
+    PyBuffer_Release(&vp);
+    Py_RETURN_NONE;
+
+fail_t:
+    if (want_tension) {
+        PyBuffer_Release(&vt);
+    }
+fail_d:
+    if (want_xdot) {
+        PyBuffer_Release(&vd);
+    }
+fail_w:
+    PyBuffer_Release(&vw);
+fail_l:
+    PyBuffer_Release(&vl);
+fail_x:
+    PyBuffer_Release(&vx);
+fail_p:
+    PyBuffer_Release(&vp);
+    return NULL;
+}
+
 static PyMethodDef methods[] = {
     {"plant", (PyCFunction)(void (*)(void))core_plant, METH_FASTCALL, plant_doc},
     {"winches", (PyCFunction)(void (*)(void))core_winches, METH_FASTCALL,
      winches_doc},
+    {"plant_real", (PyCFunction)(void (*)(void))core_plant_real, METH_FASTCALL,
+     plant_real_doc},
     {NULL, NULL, 0, NULL},
 };
 
@@ -364,9 +1039,16 @@ static PyMethodDef methods[] = {
  * build left in the tree falls back to Python instead of misreading. */
 #define CORE_VERSION 1
 
+/* plant_real's own version (plant.REAL_VERSION), so that the robot-as-built
+ * law can change without touching CORE_VERSION's functions. */
+#define REAL_VERSION 1
+
 static int
 exec_module(PyObject *mod)
 {
+    if (PyModule_AddIntConstant(mod, "REAL_VERSION", REAL_VERSION) != 0) {
+        return -1;
+    }
     return PyModule_AddIntConstant(mod, "VERSION", CORE_VERSION);
 }
 
