@@ -50,7 +50,10 @@ import numpy as np
 # plus a floor). Newton's fast path: its iterations and step halvings
 # before the nested fallback takes over; the fallback's 1-D iterations.
 TOLERANCE_PER_M = 1e-12
-FAST_ITERATIONS = 16
+# Where no step lowers the residual any more (rounding, on a light cable a
+# little slack, whose Jacobian is near singular), this many tolerances do.
+STALL_FACTOR = 10.0
+FAST_ITERATIONS = 30
 FAST_HALVINGS = 12
 MAX_ITERATIONS = 60
 # Below this horizontal span (m) a cable is vertical (H = 0).
@@ -183,6 +186,8 @@ def solve_span(
                 break
             t *= 0.5
         else:
+            if norm <= STALL_FACTOR * tol:  # rounding stops an ill-conditioned span
+                return Span(H, V, _span_length(l, arc, _norm(H, V), EA)[0], iteration)
             break
         H, V, residual, J, norm = H_new, V_new, r_new, J_new, n_new
     return _nested_solve(H, V, h, v, l, EA, w, arc, tol, FAST_ITERATIONS)
@@ -251,6 +256,7 @@ def _nested_solve(H, V, h, v, l, EA, w, arc, tol, spent):
         return r[0], H_ * dx_dH
 
     eta, n, ok = _safeguarded_newton(g, math.log(H), 1.0, tol)
+    g(eta)  # V_C at the root's H: the bracket's search may have moved it
     H = math.exp(eta)
     V = state["V"]
     r, _ = _residual(H, V, h, v, l, EA, w, arc, False)

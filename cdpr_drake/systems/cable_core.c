@@ -366,7 +366,8 @@ core_winches(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 
 /* catenary.py's constants. */
 #define TOLERANCE_PER_M 1e-12
-#define FAST_ITERATIONS 16
+#define STALL_FACTOR 10.0
+#define FAST_ITERATIONS 30
 #define FAST_HALVINGS 12
 #define MAX_ITERATIONS 60
 #define VERTICAL_SPAN_M 1e-12
@@ -642,6 +643,8 @@ nested_solve(double H, double V, const span_problem *p, double tol, int spent)
     nested_ctx c = {p, H, V, tol, spent};
     int n, ok;
     const double eta = safeguarded_newton(outer_g, &c, log(H), 1.0, tol, &n, &ok);
+    double g_value, g_slope; /* V_C at the root's H, as the Python reference */
+    outer_g(eta, &c, &g_value, &g_slope);
     H = exp(eta);
     V = c.V;
     double r[2];
@@ -775,6 +778,11 @@ solve_span(const span_problem *p, double gH, double gV)
             t *= 0.5;
         }
         if (!accepted) {
+            if (nrm <= STALL_FACTOR * tol) {
+                span_t s = {H, V, span_length(l, arc, norm2(H, V), EA, &dummy),
+                            iteration};
+                return s;
+            }
             break;
         }
         H = H_new, V = V_new, nrm = n_new;
