@@ -1,38 +1,66 @@
-"""Parameter studies on dask.distributed: `cdpr-drake sweep SPEC.yaml`.
+"""Parameter studies: `cdpr-drake sweep SPEC.yaml`.
 
 A sweep is data (hardware_sim style): a base scenario, overrides for every
 sample, grid axes (dotted scenario keys with value lists, all combinations)
 and an optional Monte-Carlo block (n samples per grid point, each with its
 own scenario seed and random parameters, all drawn from the spec's seed).
-Each sample is one `closed_loop.run` into OUT/<name>/ with its metrics.json
-(cdpr_drake.simulation.metrics); the sweep then writes
+A spec of more than `max_runs` samples (DEFAULT_MAX_RUNS) is refused with
+its count before any sample is made. Each sample is one `closed_loop.run`
+into OUT/<name>/ with its metrics.json (cdpr_drake.simulation.metrics):
 
     OUT/summary.csv, OUT/summary.json   one row per sample: name, status,
-                                        failure, parameters, metrics
+                                        failure, parameters, metrics;
+                                        rewritten (atomically) as each
+                                        sample starts and ends
+    OUT/results/<name>.json             a finished sample's row
+    OUT/sweep.json                      the sweep's status, the driver's and
+                                        workers' pids, counts by status
     OUT/spec.yaml                       the spec as loaded
+    OUT/workers.log                     what the workers print
     OUT/figures/                        analysis.sweep_plots
 
-The samples run on a dask.distributed cluster: an embedded LocalCluster of
-worker processes (one thread each: a run is single-threaded Python and
-Drake) or, with `scheduler`, an existing one. A sample that fails (the run
-fails, or raises) is a row with status "failed" and the reason; it never
-stops the sweep. A worker that dies has its samples rerun elsewhere
-(dask's own retry, distributed.scheduler.allowed-failures). Re-running a
-sweep into the same OUT skips the samples whose run directory already holds
-a finished run of the same scenario. Everything random comes from the spec,
-so a sweep is reproducible.
+A sample's status is "pending" (not started), "running", "ok" or "failed"
+(the run's own outcome; a run that raises, or that takes longer than its
+wall-time limit, is failed with the reason), "killed" (its worker process
+died under it) or "interrupted" (the sweep was stopped while it ran). ok
+and failed are finished; a rerun into the same OUT resumes: it runs only
+the samples without a finished result of the same scenario (results/,
+checked by the scenario's hash), so that an interrupted or killed sweep,
+resumed, ends with the table of an uninterrupted one. Everything random
+comes from the spec.
+
+The samples run in worker processes, one sample at a time each: local
+ones that this process starts (`workers`, the cores by default), or the
+workers of an existing dask.distributed cluster (`scheduler`), where each
+sample runs in a child process of its task. Either way a sample that goes
+past its wall-time limit (`sample_wall_limit_s`, by default
+DEFAULT_WALL_LIMIT_S plus WALL_LIMIT_PER_SIM_S per simulated second) is
+killed, and a sample that fails, hangs or is killed does not stop the
+others. No worker outlives the sweep: SIGINT or SIGTERM stops them and
+writes the table; if this process is killed (SIGKILL), each worker, which
+the kernel signals when its parent dies (Linux) and which also watches its
+parent's pid, exits within a second.
 
 The pseudo-key `model_error_scale` multiplies the spread of every model
 error of the base scenario (Gaussian stddev, Uniform half-width about its
 centre), for "failure rate against model-error size".
 """
 
+import contextlib
 import csv
 import dataclasses
+import hashlib
+import io
 import itertools
+import json
 import math
 import os
 import re
+import selectors
+import signal
+import subprocess
+import sys
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -50,6 +78,7 @@ from pydrake.common.yaml import yaml_dump_typed
 
 from cdpr_drake.common.config import load_yaml_file
 from cdpr_drake.common.errors import ConfigError
+from cdpr_drake.model.limits import plain_name
 from cdpr_drake.model.scenario import Distribution
 
 # A grid value: written into the scenario as YAML (a string may be a whole
@@ -58,6 +87,21 @@ Value = float | int | bool | str
 
 
 MODEL_ERROR_SCALE = "model_error_scale"
+
+# A spec of more samples is refused unless max_runs is raised: each sample
+# is a run directory of a few MB and seconds to minutes of a core, so 1000
+# E4 samples are about an hour on 4 cores and a few GB; a million (a typo
+# in a Monte-Carlo count) would take weeks and fill the disk.
+DEFAULT_MAX_RUNS = 1000
+
+# A sample's wall-time limit by default: this, plus WALL_LIMIT_PER_SIM_S per
+# simulated second (settle_s + duration_s), ten times slower than real time,
+# where E4 runs at about 20 times faster.
+DEFAULT_WALL_LIMIT_S = 120.0
+WALL_LIMIT_PER_SIM_S = 10.0
+
+# Each local worker is a process that has imported Drake (a few hundred MB).
+MAX_WORKERS_PER_CORE = 4
 
 
 @dataclasses.dataclass
@@ -104,6 +148,16 @@ class Sample:
     params: dict
     overrides: list[str]
     duration_s: float = 0.0
+    settle_s: float = 0.0
+    # sha256 of the validated scenario (Scenario.to_dict): what a resumed
+    # sweep checks a finished result against.
+    scenario_sha256: str = ""
+
+
+def scenario_sha256(scenario) -> str:
+    """A scenario's hash: sha256 of its meta.json form, keys sorted."""
+    text = json.dumps(scenario.to_dict(), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def load_spec(path) -> SweepSpec:
@@ -111,6 +165,7 @@ def load_spec(path) -> SweepSpec:
     names the field."""
     path = Path(path)
     spec = load_yaml_file(SweepSpec, path, "sweep")
+    plain_name(spec.name, "sweep.name")  # runs/sweeps/NAME by default
     base = Path(spec.scenario)
     if base.suffix in (".yaml", ".yml") and not base.is_absolute():
         spec.scenario = str(path.parent / base)
@@ -174,10 +229,41 @@ def _check_key(key: str, where: str) -> None:
         raise ConfigError(f"{where}: expected a dotted scenario key, got {key!r}")
 
 
-def make_samples(spec: SweepSpec) -> list[Sample]:
+def sample_count(spec: SweepSpec) -> int:
+    """How many samples the spec makes: the grid's points times the
+    Monte-Carlo samples (not checked here: make_samples checks them)."""
+    mc = spec.monte_carlo or MonteCarlo(samples=1, vary_seed=False)
+    count = mc.samples if isinstance(mc.samples, int) else 1
+    for axis in spec.grid:
+        count *= len(axis.values)
+    return count
+
+
+def check_size(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> int:
+    """The spec's sample count, refused above max_runs (one line with the
+    count) before a sample is made."""
+    if isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 1:
+        raise ConfigError(f"--max-runs: expected a whole number ≥ 1, got {max_runs!r}")
+    count = sample_count(spec)
+    if count > max_runs:
+        sizes = [str(len(a.values)) for a in spec.grid]
+        if spec.monte_carlo is not None:
+            sizes.append(f"{spec.monte_carlo.samples} Monte-Carlo")
+        raise ConfigError(
+            f"sweep: {count} samples ({' × '.join(sizes)}), more than --max-runs "
+            f"{max_runs}; expected at most {max_runs} (raise --max-runs to run "
+            f"more)"
+        )
+    return count
+
+
+def make_samples(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[Sample]:
     """Every sample of the sweep, each checked as a scenario. A bad spec
-    raises ConfigError naming the field (`grid[1].values[2]: ...`)."""
+    raises ConfigError naming the field (`grid[1].values[2]: ...`), and a
+    spec of more than max_runs samples is refused first (check_size)."""
     from cdpr_drake.model.scenario import load_scenario
+
+    check_size(spec, max_runs)
 
     def scenario(overrides, where):
         try:
@@ -232,7 +318,17 @@ def make_samples(spec: SweepSpec) -> list[Sample]:
             overrides += _overrides(base, key, value)
         name = f"{len(samples):04d}"
         s = scenario(overrides, f"sample {name} {params}")
-        samples.append(Sample(name, spec.scenario, params, overrides, s.duration_s))
+        samples.append(
+            Sample(
+                name,
+                spec.scenario,
+                params,
+                overrides,
+                s.duration_s,
+                s.settle_s,
+                scenario_sha256(s),
+            )
+        )
     return samples
 
 
@@ -306,103 +402,558 @@ def run_sample(sample: Sample, out: str) -> dict:
 
 COLUMNS = ("name", "status", "failure", "skipped", "seed")
 
+# The finished statuses: a resumed sweep keeps these results.
+FINISHED = ("ok", "failed")
 
-def _client(workers, scheduler):
-    """(client, cluster): the given scheduler's, or an embedded LocalCluster
-    of `workers` processes."""
+RESULTS_DIR = "results"
+
+
+def wall_limit(sample: Sample, limit_s: float | None = None) -> float:
+    """A sample's wall-time limit: limit_s if given, else
+    DEFAULT_WALL_LIMIT_S + WALL_LIMIT_PER_SIM_S × its simulated time."""
+    if limit_s is not None:
+        return float(limit_s)
+    return DEFAULT_WALL_LIMIT_S + WALL_LIMIT_PER_SIM_S * (
+        sample.settle_s + sample.duration_s
+    )
+
+
+def _pending_row(sample: Sample, status: str = "pending", failure=None) -> dict:
+    return {
+        "name": sample.name,
+        "status": status,
+        "failure": failure,
+        "skipped": False,
+    }
+
+
+def _finished_result(out: Path, sample: Sample) -> dict | None:
+    """The row of results/<name>.json if it is a finished result of this
+    sample's scenario, else None."""
     try:
-        from dask.distributed import Client, LocalCluster
+        row = json.loads((out / RESULTS_DIR / f"{sample.name}.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(row, dict) or row.get("status") not in FINISHED:
+        return None
+    if row.get("scenario_sha256") != sample.scenario_sha256:
+        return None
+    return row
+
+
+def _row_text(row: dict) -> str:
+    """A row as one JSON line (NaN kept, numpy values as Python's): the form
+    a worker sends and results/ keeps, so that a resumed row reads back as a
+    fresh one."""
+
+    def plain(value):
+        if isinstance(value, np.generic):
+            return value.item()
+        if isinstance(value, np.ndarray):
+            return value.tolist()
+        return str(value)
+
+    return json.dumps(row, default=plain)
+
+
+# --- the worker processes ------------------------------------------------------
+
+# The environment variable that gives a worker its driver's pid.
+DRIVER_PID_ENV = "CDPR_DRAKE_SWEEP_DRIVER"
+
+# How often a worker checks that its driver is alive (s).
+PARENT_CHECK_S = 0.5
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Makes this process exit when `parent` does: the kernel's parent-death
+    signal (Linux), and a thread that watches the parent's pid (anywhere)."""
+    try:
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+        pass  # not Linux: the thread below
+    if os.getppid() != parent:
+        os._exit(3)  # the parent died before the signal was set
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_S)
+        os._exit(3)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+# A worker's first line: it has imported what a sample needs.
+READY = {"ready": True}
+
+
+def worker_main() -> None:
+    """A sweep worker: imports what a run needs, says READY, then reads one
+    job a line on stdin ({"sample": ..., "out": ...}), runs it (run_sample)
+    and writes its row as one line on the stdout it started with; what
+    anything else prints goes to stderr."""
+    _exit_with_parent(int(os.environ.get(DRIVER_PID_ENV, os.getppid())))
+    # Ctrl-C on a terminal is the driver's to handle; SIGTERM stops a run
+    # as an interrupt (harness), keeping what it has simulated.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    channel = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    import cdpr_drake.simulation.closed_loop  # noqa: F401  before the clock starts
+    import cdpr_drake.simulation.metrics  # noqa: F401
+
+    channel.write(json.dumps(READY) + "\n")
+    channel.flush()
+    for line in sys.stdin:
+        job = json.loads(line)
+        row = run_sample(Sample(**job["sample"]), job["out"])
+        channel.write(_row_text(row) + "\n")
+        channel.flush()
+
+
+def _worker_command() -> list[str]:
+    return [
+        sys.executable,
+        "-c",
+        "from analysis.sweep import worker_main; worker_main()",
+    ]
+
+
+def _worker_env() -> dict:
+    """The environment of a worker: this one, with the folder of `analysis`
+    on PYTHONPATH and the driver's pid."""
+    root = str(Path(__file__).resolve().parents[1])
+    path = os.environ.get("PYTHONPATH")
+    return {
+        **os.environ,
+        "PYTHONPATH": root + (os.pathsep + path if path else ""),
+        DRIVER_PID_ENV: str(os.getpid()),
+    }
+
+
+class _Worker:
+    """One local worker process, in a process group of its own (so that it
+    and anything it starts are killed together, and a terminal's Ctrl-C
+    reaches the driver only)."""
+
+    def __init__(self, log):
+        self.process = subprocess.Popen(
+            _worker_command(),
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=log,
+            env=_worker_env(),
+            start_new_session=True,
+            text=True,
+        )
+        self.ready = False  # it has said READY
+        self.sample: Sample | None = None
+        self.started = 0.0
+        self.limit = math.inf
+
+    @property
+    def pid(self) -> int:
+        return self.process.pid
+
+    def read_ready(self) -> bool:
+        """Reads its first line: True if READY, False if the process died."""
+        line = self.process.stdout.readline()
+        with contextlib.suppress(ValueError):
+            self.ready = json.loads(line) == READY
+        return self.ready
+
+    def start(self, sample: Sample, out: Path, limit: float) -> None:
+        job = {"sample": dataclasses.asdict(sample), "out": str(out)}
+        self.process.stdin.write(json.dumps(job) + "\n")
+        self.process.stdin.flush()
+        self.sample, self.started, self.limit = sample, time.monotonic(), limit
+
+    def read_row(self) -> dict | None:
+        """The row of the sample it ran, or None if the process died."""
+        line = self.process.stdout.readline()
+        try:
+            row = json.loads(line) if line.endswith("\n") else None
+        except ValueError:
+            row = None
+        self.sample = None
+        return row if isinstance(row, dict) else None
+
+    def exit_reason(self) -> str:
+        """Why the process ended, once it has."""
+        try:
+            code = self.process.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            self.kill()
+            code = self.process.returncode
+        if code is not None and code < 0:
+            return f"its worker process was killed by {signal.Signals(-code).name}"
+        return f"its worker process exited with status {code}"
+
+    def kill(self, sig=signal.SIGKILL) -> None:
+        try:
+            os.killpg(self.process.pid, sig)
+        except (ProcessLookupError, PermissionError):
+            pass
+        if sig == signal.SIGKILL:
+            self.process.wait()
+
+    def close(self, grace_s: float = 2.0) -> None:
+        """Stops the process: end of input, then SIGTERM, then SIGKILL."""
+        if self.process.poll() is None:
+            with contextlib.suppress(OSError):
+                self.process.stdin.close()
+            if self.sample is not None:
+                self.kill(signal.SIGTERM)
+            try:
+                self.process.wait(timeout=grace_s)
+            except subprocess.TimeoutExpired:
+                pass
+        self.kill()  # the process group, whatever is left of it
+        for stream in (self.process.stdin, self.process.stdout):
+            with contextlib.suppress(OSError):
+                stream.close()
+
+
+def run_sample_in_child(sample: Sample, out: str, limit_s: float) -> dict:
+    """run_sample in a worker process of its own, killed after limit_s of
+    wall time: how a dask task runs a sample."""
+    with open(Path(out) / "workers.log", "a") as log:
+        worker = _Worker(log)
+        try:
+            if not worker.read_ready():
+                return _pending_row(sample, "killed", worker.exit_reason())
+            worker.start(sample, Path(out), limit_s)
+            ready = selectors.DefaultSelector()
+            ready.register(worker.process.stdout, selectors.EVENT_READ)
+            if not ready.select(timeout=limit_s):
+                return _timed_out(sample, limit_s)
+            row = worker.read_row()
+            if row is None:
+                return _pending_row(sample, "killed", worker.exit_reason())
+            return row
+        finally:
+            worker.close()
+
+
+def _timed_out(sample: Sample, limit_s: float) -> dict:
+    row = _pending_row(
+        sample,
+        "failed",
+        f"killed after {limit_s:g} s of wall time, the sample's limit "
+        f"(--sample-wall-limit)",
+    )
+    return row
+
+
+# --- the driver -----------------------------------------------------------------
+
+
+class _Table:
+    """The rows of every sample, written as summary.json and summary.csv
+    (atomically) at each change, and sweep.json with the sweep's status."""
+
+    def __init__(self, spec: SweepSpec, samples: list, out: Path):
+        self.spec, self.samples, self.out = spec, samples, out
+        self.rows = {s.name: _pending_row(s) for s in samples}
+        self.status = "running"
+        # The pids of the live workers, and of the one running each sample.
+        self.worker_pids: list[int] = []
+        self.running: dict[str, int] = {}
+        self.start = time.perf_counter()
+
+    def set(self, sample: Sample, row: dict) -> None:
+        self.rows[sample.name] = row
+        self.write()
+
+    def table(self) -> list:
+        out = []
+        for s in self.samples:
+            row = dict(self.rows[s.name])
+            row.pop("scenario_sha256", None)
+            out.append({**row, **{f"param:{k}": v for k, v in s.params.items()}})
+        return out
+
+    def write(self) -> None:
+        from cdpr_drake.common.files import write_json
+
+        table = self.table()
+        write_summary(self.out, table)
+        counts = {}
+        for row in table:
+            counts[row["status"]] = counts.get(row["status"], 0) + 1
+        write_json(
+            self.out / "sweep.json",
+            {
+                "name": self.spec.name,
+                "status": self.status,
+                "samples": len(self.samples),
+                "counts": counts,
+                "pid": os.getpid(),
+                "worker_pids": self.worker_pids,
+                "running": self.running,
+                "wall_time_s": time.perf_counter() - self.start,
+            },
+        )
+
+
+def _finish_row(table: _Table, sample: Sample, row: dict) -> None:
+    """Records a sample's row; a finished one also in results/."""
+    from cdpr_drake.common.files import atomic_write
+
+    row = {**row, "scenario_sha256": sample.scenario_sha256}
+    if row.get("status") in FINISHED:
+        text = _row_text(row) + "\n"
+        atomic_write(
+            table.out / RESULTS_DIR / f"{sample.name}.json",
+            lambda f: f.write(text.encode()),
+        )
+        row = json.loads(text)  # as a resumed sweep reads it back
+    table.set(sample, row)
+
+
+# A worker that dies before it is ready this many times in a row ends the
+# sweep (it cannot start: workers.log says why).
+MAX_START_FAILURES = 3
+
+
+def _run_local(table: _Table, todo: list, workers: int, limit_s, bar) -> None:
+    """Runs `todo` on `workers` local worker processes, recording each row as
+    it ends; on an interrupt, the running samples are "interrupted"."""
+    out = table.out
+    queue = list(todo)
+    pool: list[_Worker] = []
+    ready = selectors.DefaultSelector()
+    done = 0.0
+    start_failures = 0
+
+    def end(s: Sample, row: dict) -> None:
+        _finish_row(table, s, row)
+        table.running.pop(s.name, None)
+        bar.update(done)
+
+    with open(out / "workers.log", "a") as log:
+
+        def drop(w: _Worker) -> None:
+            ready.unregister(w.process.stdout)
+            w.close()
+            pool.remove(w)
+            table.worker_pids.remove(w.pid)
+
+        try:
+            while queue or any(w.sample is not None for w in pool):
+                busy = sum(w.sample is not None for w in pool)
+                while len(pool) < min(workers, busy + len(queue)):
+                    w = _Worker(log)
+                    pool.append(w)
+                    table.worker_pids.append(w.pid)
+                    ready.register(w.process.stdout, selectors.EVENT_READ, w)
+                for w in pool:
+                    if not (w.ready and w.sample is None and queue):
+                        continue
+                    s = queue.pop(0)
+                    try:
+                        w.start(s, out, wall_limit(s, limit_s))
+                    except OSError:  # it died idle: the sample waits for another
+                        queue.insert(0, s)
+                        continue
+                    table.running[s.name] = w.pid
+                    table.set(s, _pending_row(s, "running"))
+                for key, _ in ready.select(timeout=0.2):
+                    w = key.data
+                    if not w.ready:
+                        if w.read_ready():
+                            start_failures = 0
+                            continue
+                        drop(w)
+                        start_failures += 1
+                        if start_failures >= MAX_START_FAILURES:
+                            raise ConfigError(
+                                f"sweep: a worker process cannot start "
+                                f"({w.exit_reason()}); see {out / 'workers.log'}"
+                            )
+                        continue
+                    s = w.sample
+                    row = w.read_row()
+                    if s is None:
+                        if row is None:
+                            drop(w)  # it died idle
+                        continue
+                    done += s.settle_s + s.duration_s
+                    if row is None:  # the worker died under the sample
+                        row = _pending_row(s, "killed", w.exit_reason())
+                        drop(w)
+                    end(s, row)
+                now = time.monotonic()
+                for w in list(pool):
+                    s = w.sample
+                    if s is not None and now - w.started > w.limit:
+                        w.kill()
+                        done += s.settle_s + s.duration_s
+                        drop(w)
+                        end(s, _timed_out(s, w.limit))
+        except KeyboardInterrupt:
+            for w in pool:
+                if w.sample is not None:
+                    table.rows[w.sample.name] = _pending_row(
+                        w.sample, "interrupted", "the sweep was interrupted"
+                    )
+            raise
+        finally:
+            for w in pool:
+                w.close()
+            table.worker_pids.clear()
+            table.running.clear()
+
+
+def _client(scheduler):
+    """A dask.distributed Client of the cluster at `scheduler`."""
+    try:
+        from dask.distributed import Client
     except ImportError:
         raise ConfigError(
-            'sweep: needs dask.distributed (pip install "cdpr_drake[sweep]")'
+            "sweep: --scheduler needs dask.distributed "
+            '(pip install "cdpr_drake[sweep]")'
         ) from None
-    if scheduler:
-        return Client(scheduler), None
-    n = workers or os.cpu_count() or 1
-    # Processes, one thread each: Drake and the controller's Python hold
-    # the GIL, so threads would not run samples in parallel.
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=40,
-    )
-    return Client(cluster), cluster
+    return Client(scheduler)
 
 
-def sweep(spec: SweepSpec, out, workers=None, scheduler=None, plots=True) -> list:
-    """Runs every sample of `spec` on dask and writes the summary (module
-    docstring). Returns the rows, in sample order."""
-    from cdpr_drake.common.files import write_json
-    from cdpr_drake.simulation.harness import Progress
+def _run_dask(table: _Table, todo: list, scheduler: str, limit_s, bar) -> None:
+    """Runs `todo` on the dask cluster at `scheduler`, each sample in a child
+    process of its task (run_sample_in_child), recording each row as it
+    ends."""
+    from dask.distributed import as_completed
 
-    if workers is not None and (isinstance(workers, bool) or workers < 1):
-        raise ConfigError(f"--workers: expected a whole number ≥ 1, got {workers}")
-    samples = make_samples(spec)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "spec.yaml").write_text(yaml_dump_typed(spec))
-    client, cluster = _client(workers, scheduler)
-    rows = {}
-    start = time.perf_counter()
+    client = _client(scheduler)
     try:
-        from dask.distributed import as_completed
-
-        futures = {
-            client.submit(
-                run_sample, s, str(out), key=f"{spec.name}-{s.name}", pure=False
-            ): s
-            for s in samples
-        }
-        bar = Progress(sum(s.duration_s for s in samples), f"{len(samples)} samples")
+        futures = {}
+        for s in todo:
+            future = client.submit(
+                run_sample_in_child,
+                s,
+                str(table.out),
+                wall_limit(s, limit_s),
+                key=f"{table.spec.name}-{s.name}",
+                pure=False,
+            )
+            futures[future] = s
+            table.set(s, _pending_row(s, "running"))
         done = 0.0
         for future in as_completed(futures):
             s = futures[future]
             try:
-                rows[s.name] = future.result()
+                row = future.result()
             except Exception as e:  # the task itself was lost (worker deaths)
-                rows[s.name] = {
-                    "name": s.name,
-                    "status": "failed",
-                    "failure": f"lost by dask: {' '.join(str(e).split())}",
-                }
-            done += s.duration_s
+                row = _pending_row(
+                    s, "killed", f"lost by dask: {' '.join(str(e).split())}"
+                )
+            _finish_row(table, s, row)
+            done += s.settle_s + s.duration_s
             bar.update(done)
-        bar.close()
+    except KeyboardInterrupt:
+        for s in futures.values():
+            if table.rows[s.name]["status"] == "running":
+                table.rows[s.name] = _pending_row(
+                    s, "interrupted", "the sweep was interrupted"
+                )
+        raise
     finally:
         client.close()
-        if cluster is not None:
-            cluster.close()
-    wall = time.perf_counter() - start
-    table = []
+
+
+def sweep(
+    spec: SweepSpec,
+    out,
+    workers=None,
+    scheduler=None,
+    plots=True,
+    max_runs: int = DEFAULT_MAX_RUNS,
+    sample_wall_limit_s: float | None = None,
+) -> list:
+    """Runs every sample of `spec` that has no finished result in `out` yet,
+    on `workers` local worker processes (default: the cores) or the dask
+    cluster at `scheduler`, and writes the table as they end (module
+    docstring). Returns the rows, in sample order. An interrupt
+    (KeyboardInterrupt, or SIGTERM on the main thread) stops the workers,
+    writes the table with each sample's status and is raised again."""
+    from cdpr_drake.simulation.harness import Progress, sigterm_interrupts
+
+    cores = os.cpu_count() or 1
+    if workers is not None and (
+        isinstance(workers, bool)
+        or not isinstance(workers, int)
+        or not 1 <= workers <= MAX_WORKERS_PER_CORE * cores
+    ):
+        raise ConfigError(
+            f"--workers: expected a whole number 1 to {MAX_WORKERS_PER_CORE * cores} "
+            f"({MAX_WORKERS_PER_CORE} a core: each worker is a process that has "
+            f"imported Drake), got {workers!r}"
+        )
+    if sample_wall_limit_s is not None and not (
+        isinstance(sample_wall_limit_s, int | float)
+        and not isinstance(sample_wall_limit_s, bool)
+        and 0 < sample_wall_limit_s < math.inf
+    ):
+        raise ConfigError(
+            f"--sample-wall-limit: expected a positive number of seconds, got "
+            f"{sample_wall_limit_s!r}"
+        )
+    samples = make_samples(spec, max_runs)
+    out = Path(out)
+    try:
+        (out / RESULTS_DIR).mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"--out {out}: cannot be made ({e.strerror})") from None
+    (out / "spec.yaml").write_text(yaml_dump_typed(spec))
+    table = _Table(spec, samples, out)
+    todo = []
     for s in samples:
-        params = {f"param:{k}": v for k, v in s.params.items()}
-        table.append({**rows[s.name], **params})
-    write_summary(out, table)
-    write_json(
-        out / "sweep.json",
-        {"name": spec.name, "samples": len(samples), "wall_time_s": wall},
-    )
+        row = _finished_result(out, s)
+        if row is None:
+            todo.append(s)
+        else:
+            table.rows[s.name] = {**row, "skipped": True}
+    table.write()
+    bar = Progress(sum(s.settle_s + s.duration_s for s in todo), f"{len(todo)} samples")
+    try:
+        with sigterm_interrupts():
+            if todo and scheduler:
+                _run_dask(table, todo, scheduler, sample_wall_limit_s, bar)
+            elif todo:
+                n = min(workers or cores, len(todo))
+                _run_local(table, todo, n, sample_wall_limit_s, bar)
+    except BaseException as e:
+        table.status = "interrupted" if isinstance(e, KeyboardInterrupt) else "failed"
+        table.write()
+        raise
+    finally:
+        bar.close()
+    table.status = "done"
+    table.write()
+    rows = table.table()
     if plots:
         from analysis.sweep_plots import plot_sweep
 
-        plot_sweep(table, out / "figures")
-    return table
+        plot_sweep(rows, out / "figures")
+    return rows
 
 
 def write_summary(out: Path, table: list) -> None:
-    from cdpr_drake.common.files import write_json
+    """summary.json and summary.csv of the rows, each written atomically."""
+    from cdpr_drake.common.files import atomic_write, write_json
 
     write_json(out / "summary.json", {"samples": table})
     columns = list(COLUMNS)
     for row in table:
         columns += [k for k in row if k not in columns and k != "error"]
-    with open(out / "summary.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, columns, extrasaction="ignore")
-        w.writeheader()
-        for row in table:
-            w.writerow({k: _cell(row.get(k)) for k in columns})
+    text = io.StringIO(newline="")
+    w = csv.DictWriter(text, columns, extrasaction="ignore")
+    w.writeheader()
+    for row in table:
+        w.writerow({k: _cell(row.get(k)) for k in columns})
+    atomic_write(out / "summary.csv", lambda f: f.write(text.getvalue().encode()))
 
 
 def _cell(value):

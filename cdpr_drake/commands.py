@@ -149,12 +149,24 @@ def add_all(sub) -> None:
     )
     p.set_defaults(func=tracking)
 
-    p = sub.add_parser("sweep", help="a parameter grid or Monte-Carlo study on Dask")
+    p = sub.add_parser(
+        "sweep", help="a parameter grid or Monte-Carlo study in worker processes"
+    )
     p.add_argument("spec", help="sweep spec YAML (cdpr_drake/sweeps/*.yaml)")
     p.add_argument("--out", default=None, help="folder (runs/sweeps/NAME)")
     p.add_argument("--workers", type=int, default=None, help="local workers (cores)")
     p.add_argument(
         "--scheduler", default=None, metavar="ADDRESS", help="use this Dask cluster"
+    )
+    p.add_argument(
+        "--max-runs", type=int, default=None, help="refuse a larger spec (1000)"
+    )
+    p.add_argument(
+        "--sample-wall-limit",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="kill a sample after this (120 s + 10 s per simulated second)",
     )
     p.set_defaults(func=sweep)
 
@@ -243,11 +255,29 @@ def plant_demo(args) -> int:
 
 
 def sweep(args) -> int:
-    from analysis.sweep import load_spec, sweep
+    from analysis.sweep import DEFAULT_MAX_RUNS, load_spec, sweep
 
     spec = load_spec(args.spec)
     out = Path(args.out or f"runs/sweeps/{spec.name}")
-    table = sweep(spec, out, workers=args.workers, scheduler=args.scheduler)
+    try:
+        table = sweep(
+            spec,
+            out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            max_runs=DEFAULT_MAX_RUNS if args.max_runs is None else args.max_runs,
+            sample_wall_limit_s=args.sample_wall_limit,
+        )
+    except KeyboardInterrupt as e:
+        from cdpr_drake.simulation.harness import EXIT_STATUS, interrupt_signal
+
+        name = interrupt_signal(e)
+        print(
+            f"sweep {spec.name}: interrupted ({name}); each sample's status -> "
+            f"{out / 'summary.csv'}; run it again to resume",
+            file=sys.stderr,
+        )
+        return EXIT_STATUS[name]
     n_ok = sum(r["status"] == "ok" for r in table)
     print(f"sweep {spec.name}: {n_ok} of {len(table)} ok -> {out / 'summary.csv'}")
     return 0
