@@ -161,3 +161,13 @@ def homing_offsets(
     there holding those tensions. offset = l_true − drum_scale · count."""
     l_true = lengths_for_tensions(robot, X_WP, tensions, gravity_W)
     return l_true - robot.drum_scale * np.asarray(counts, dtype=float)
+
+
+def homed(
+    robot: Robot, X_WP: RigidTransform, tensions, counts, zero_errors=0.0
+) -> Robot:
+    """`robot` with the length_offset_m that homes it at X_WP
+    (homing_offsets) plus the drums' zero errors: what a plant needs to
+    start a robot as built at the lengths the paper's model counts."""
+    offsets = homing_offsets(robot, X_WP, tensions, counts) + zero_errors
+    return robot.with_changes(length_offset_m=np.asarray(offsets).tolist())

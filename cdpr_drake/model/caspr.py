@@ -29,9 +29,13 @@ What is read, and how CASPR means it (its MATLAB model classes):
   stiffness per unit length (CASPR's stiffness is K / length), which is this
   program's axial stiffness EA, in N.
 - `<base_rotating_pulley>` (fixed_location, pulley_radius,
-  cable_entry_vector) in place of the base attachment: kept in the robot's
-  `pulleys` for a pulley model; until there is one, the cable leaves from a
-  point pulley at fixed_location, and reading one says so in a warning.
+  cable_entry_vector) in place of the base attachment: the cable's swivel
+  pulley, the robot's pulley_fixed_point_W, pulley_radius_m and
+  pulley_axis_W (CASPR's ComputePulleyLeavingLocation and this program's
+  model/pulleys.py are the same pulley kinematics); the exit point is its
+  fixed_location, where the controller's nominal model puts a point
+  pulley. Cables of the same set without one get radius 0 (a point pulley
+  at the base attachment).
 
 What CASPR lacks gets a default scaled to the robot (`CasprDefaults`, every
 one overridable, and each written into the YAML of `import-caspr`, where it
@@ -157,15 +161,6 @@ class CasprModel:
     def warnings(self) -> list[str]:
         """What the reading leaves out or simplifies, one line each."""
         out = []
-        pulleys = [c for c in self.cables if c.pulley is not None]
-        if pulleys:
-            radii = sorted({c.pulley.radius_m for c in pulleys})
-            out.append(
-                f"caspr: {self.name} cable set {self.cable_set!r}: "
-                f"{len(pulleys)} base_rotating_pulley read as point pulleys at "
-                f"their fixed_location (radius {'/'.join(f'{r:g}' for r in radii)}"
-                " m not modelled yet)"
-            )
         force_max = [c.force_max_N for c in self.cables]
         if min(force_max) != max(force_max):
             out.append(
@@ -580,18 +575,24 @@ def robot_fields(model: CasprModel, defaults: CasprDefaults | None = None) -> di
         initial_pose=dict(
             xyz=model.initial_xyz.tolist(), rxyz_deg=model.initial_rxyz_deg.tolist()
         ),
-        pulleys=[
-            dict(
-                cable=i + 1,
-                fixed_location_W=c.pulley.p_WF.tolist(),
-                radius_m=c.pulley.radius_m,
-                cable_entry_vector_W=c.pulley.entry_vector_W.tolist(),
-            )
-            for i, c in enumerate(model.cables)
-            if c.pulley is not None
-        ],
     )
+    fields.update(pulley_fields(model))
     return fields
+
+
+def pulley_fields(model: CasprModel) -> dict:
+    """The robot's per-cable pulley fields of a model's base_rotating_pulley
+    (none if it has none): radius 0 and an upward axis on a cable without
+    one, whose fixed point stays its base attachment."""
+    if not any(c.pulley is not None for c in model.cables):
+        return {}
+    pulleys = [c.pulley for c in model.cables]
+    up = [0.0, 0.0, 1.0]
+    return dict(
+        pulley_radius_m=[0.0 if p is None else p.radius_m for p in pulleys],
+        pulley_axis_W=[up if p is None else p.entry_vector_W.tolist() for p in pulleys],
+        pulley_fixed_point_W=[c.p_WA.tolist() for c in model.cables],
+    )
 
 
 def yaml_header(model: CasprModel) -> str:
@@ -614,9 +615,9 @@ def yaml_header(model: CasprModel) -> str:
     )
     if any(c.pulley is not None for c in model.cables):
         text += (
-            " pulleys: the base_rotating_pulley as written; the cables leave "
-            "from point pulleys at their fixed_location until a pulley model "
-            "exists."
+            " pulley_*: the base_rotating_pulley as written (the plant "
+            "simulates them; the controller's model has point pulleys at "
+            "their fixed_location)."
         )
     return "".join(f"# {line}\n" for line in textwrap.wrap(text, 76))
 

@@ -32,7 +32,7 @@ from cdpr_drake.common.errors import (
 )
 from cdpr_drake.common.safe_load import read_text
 from cdpr_drake.model import limits
-from cdpr_drake.model.cables import homing_offsets
+from cdpr_drake.model.cables import homed
 from cdpr_drake.model.camera import (
     CameraConfig,
     PoseConfig,
@@ -807,15 +807,13 @@ def _home(scenario: Scenario, true: Robot, errors) -> Robot:
     """The true robot as built, homed at the initial pose: the winches count
     what the paper's model gives for the pretension there
     (initial_lengths), and the drums' offsets are those that have the
-    platform hold those tensions there (cables.homing_offsets), plus the
+    platform hold those tensions there (cables.homed), plus the
     zero-offset errors."""
     X_WP0 = scenario.initial_pose.to_rigid_transform("initial_pose")
     tau = _pretension_tensions(scenario, true, X_WP0)
     if tau is None:  # initial_lengths refuses it, naming the seed
         return true
-    counts = unstretched_lengths(true, X_WP0, tau)
-    offsets = homing_offsets(true, X_WP0, tau, counts) + errors
-    return true.with_changes(length_offset_m=offsets.tolist())
+    return homed(true, X_WP0, tau, unstretched_lengths(true, X_WP0, tau), errors)
 
 
 def make_models(scenario: Scenario) -> Models:

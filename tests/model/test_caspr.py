@@ -5,6 +5,7 @@ reference, inertia reference, K) held to CASPR's own formulas; the defaults;
 `caspr:PATH` as a robot; import-caspr and its round trip; bad XML refused in
 one line."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.caspr import (
     CasprDefaults,
     initial_cable_lengths,
+    pulley_fields,
     read_caspr,
     robot_fields,
 )
@@ -138,7 +140,7 @@ def test_acrobot_as_written():
     assert c.initial_pose.xyz == [0.5, 0.5, 0.5]
     assert c.initial_pose.rxyz_deg == [0.0, 0.0, 0.0]
     assert [k.force_min_N for k in model.cables] == [0.0] * 8
-    assert c.pulleys == []
+    assert c.pulleys == [] and c.pulley_radius_m == []
     assert load_robot(f"caspr:{ACROBOT}").num_cables == 8
 
 
@@ -190,13 +192,13 @@ def test_caroca_pulley_set_as_written():
     assert model.cable_sets == ("original", "with_rotating_pulleys")
     c = _config(CAROCA, "with_rotating_pulleys")
     assert c.name == "CAROCA-with_rotating_pulleys"
-    # Point pulleys at the fixed locations, kept as written.
+    # The swivel pulleys as written, exit points at their fixed locations.
     assert c.exit_points_W == CAROCA_A
     assert c.anchor_points_P == CAROCA_B
-    assert [p.cable for p in c.pulleys] == list(range(1, 9))
-    assert [p.fixed_location_W for p in c.pulleys] == CAROCA_A
-    assert {p.radius_m for p in c.pulleys} == {0.045}
-    assert all(p.cable_entry_vector_W == [0.0, 0.0, 1.0] for p in c.pulleys)
+    assert c.pulley_fixed_point_W == CAROCA_A
+    assert c.pulley_radius_m == [0.045] * 8
+    assert c.pulley_axis_W == [[0.0, 0.0, 1.0]] * 8
+    assert c.pulleys == []
     assert (c.mass_kg, c.com_P) == (150.0, [0.0] * 3)
     assert c.inertia_P_about_com == [[6.5, 0, 0], [0, 20.0, 0], [0, 0, 22.5]]
     assert model.q_initial.tolist() == [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
@@ -205,24 +207,34 @@ def test_caroca_pulley_set_as_written():
     # The default set has the same points without pulleys.
     original = _config(CAROCA)
     assert original.name == "CAROCA"
-    assert original.exit_points_W == CAROCA_A and original.pulleys == []
-    assert load_robot(f"caspr:{CAROCA}#with_rotating_pulleys").num_cables == 8
+    assert original.exit_points_W == CAROCA_A and original.pulley_radius_m == []
+    robot = load_robot(f"caspr:{CAROCA}#with_rotating_pulleys")
+    assert robot.num_cables == 8 and robot.has_pulleys
+    # The controller's model: point pulleys at the fixed locations.
+    nominal = robot.nominal()
+    assert nominal.is_ideal
+    np.testing.assert_array_equal(nominal.p_WA, np.array(CAROCA_A))
 
 
-def test_pulley_warning_is_one_line_once(capsys):
-    spec = f"caspr:{CAROCA}#with_rotating_pulleys"
-    load_robot_config(spec)
-    load_robot_config(spec)
-    err = capsys.readouterr().err
-    lines = [line for line in err.splitlines() if "base_rotating_pulley" in line]
-    # Printed once per process, so at most once here (another test may have
-    # printed it first).
-    assert len(lines) <= 1
-    model = read_caspr(CAROCA, "with_rotating_pulleys")
-    (warning,) = model.warnings()
-    assert "\n" not in warning
-    assert "8 base_rotating_pulley read as point pulleys" in warning
+def test_pulleys_are_read_without_a_warning(capsys):
+    load_robot_config(f"caspr:{CAROCA}#with_rotating_pulleys")
+    assert "base_rotating_pulley" not in capsys.readouterr().err
+    assert read_caspr(CAROCA, "with_rotating_pulleys").warnings() == []
     assert read_caspr(CAROCA).warnings() == []
+
+
+def test_a_set_with_some_pulleys_gives_the_others_point_pulleys():
+    model = read_caspr(CAROCA, "with_rotating_pulleys")
+    fields = pulley_fields(
+        dataclasses.replace(
+            model,
+            cables=(dataclasses.replace(model.cables[0], pulley=None),)
+            + model.cables[1:],
+        )
+    )
+    assert fields["pulley_radius_m"] == [0.0] + [0.045] * 7
+    assert fields["pulley_axis_W"][0] == [0.0, 0.0, 1.0]
+    assert fields["pulley_fixed_point_W"] == CAROCA_A
 
 
 def test_acrobot_import_and_the_default_robot_by_shift_and_scale():
