@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test bench lint format clean
+.PHONY: venv demo test bench lint format clean study
 
 venv: $(STAMP)
 
@@ -19,6 +19,9 @@ $(STAMP): pyproject.toml cdpr_drake/systems/cable_core.c
 
 demo: venv
 	$(BIN)/cdpr-drake reproduce --out runs/reproduce
+
+study: venv
+	$(BIN)/cdpr-drake study future-work --out runs/future-work
 
 test: venv
 	$(BIN)/python -m pytest -q

@@ -130,6 +130,15 @@ def add_all(sub) -> None:
     p.set_defaults(func=reproduce)
 
     p = sub.add_parser(
+        "study", help="a study of runs with findings and a report (future-work)"
+    )
+    p.add_argument("name", choices=["future-work"], help="the study")
+    p.add_argument("--out", default="runs/future-work", help="output folder")
+    p.add_argument("--jobs", type=int, default=None, help="parallel runs (cores)")
+    p.add_argument("--quick", action="store_true", help="four 2 s runs (tests)")
+    p.set_defaults(func=study)
+
+    p = sub.add_parser(
         "tracking", help="follow a mobile robot's tag round a track for laps"
     )
     p.add_argument("--laps", type=int, default=None, help="laps (scenario: 700)")
@@ -505,6 +514,17 @@ def reproduce(args) -> int:
     )
     print(f"reproduce: {len(summary)} runs -> {out / 'report.md'}")
     return 0 if len(summary) == len(experiments) else 1
+
+
+def study(args) -> int:
+    from analysis.future_work import future_work
+
+    _positive(args.jobs, "--jobs")
+    out = Path(args.out)
+    rows = future_work(out, quick=args.quick, jobs=args.jobs)
+    answered = sum(r["verdict"] != "n/a" for r in rows)
+    print(f"study {args.name}: {answered} findings -> {out / 'report.md'}")
+    return 0
 
 
 def tracking(args) -> int:

@@ -1,0 +1,822 @@
+"""The paper's future work, answered in simulation: three studies, each a set
+of closed-loop runs, findings with verdicts computed from the runs, and a
+report, in the form of analysis/reproduce.py.
+
+The paper closes with "validation of the proposed controller on a
+fully-constrained CDPR and on a large-scale CDPR with elastic cables". With a
+truth plant that has swivel pulleys, heavy sagging cables and calibration
+errors while the controller keeps the paper's simple model, the simulator
+can give that answer:
+
+1. `acrobot`: ACROBOT made real (pulley radius, cable mass, drum
+   calibration, the camera's intrinsics and lens) on E1–E6; each effect
+   alone on E1, E2, E4, then all; reproduce's verdicts on both truths.
+2. `cube`: the fully-constrained cube with a pretension low enough that
+   4 cm and 8 cm of slack do slacken cables (tda pretension at 60 N, where
+   the max-min pretension stretches the cables by 2–4 cm); VS alone,
+   VS + TCA and VS + the TDA-based correction.
+3. `cogiro`: the CoGiRo-class 15 × 11 × 6 m robot (robots/cogiro.yaml and
+   its E4 scenario, whose τ_t comes from the workspace tool) with heavy
+   sagging cables; VS alone and VS + TCA at 4 and 8 cm of slack, the same
+   without sag, and a 30 s run.
+
+`future_work(out)` writes:
+
+    acrobot/ cube/ cogiro/   run directories (meta.json, signals.npz,
+                             metrics.json)
+    figures/                 one PNG per study
+    summary.json             {run: metrics} of every run
+    findings.json            every finding: question, threshold, result,
+                             verdict, the runs it reads
+    report.md                the three tables, discussion, what the model
+                             leaves out
+
+Every finding's question and threshold was written before the runs were
+looked at (FINDINGS); where one changed after a result, its `changed` says
+so and the report prints it.
+"""
+
+import concurrent.futures
+import math
+import multiprocessing
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from analysis.metrics import stability_offline
+from analysis.reproduce import Evidence, evaluate
+from cdpr_drake.common.files import write_json
+from cdpr_drake.simulation.metrics import metrics_from_signals
+from cdpr_drake.simulation.run_dir import has_signals, read_run
+
+STUDIES = ("acrobot", "cube", "cogiro")
+
+# --- the robot as built: values and their sources ------------------------------------
+
+# ACROBOT's exit pulleys: 2 cm radius swivel pulleys on the frame's top
+# corners, the cable coming up the pillar (+z) into each: measured-like
+# values, an assumption (the paper gives no pulley data).
+ACROBOT_PULLEYS = ("robot.pulley_radius_m=[0.02]", "robot.pulley_axis_W=[[0, 0, 1]]")
+# Dyneema SK78 2 mm braid: about 2.5 g/m (rope makers' data for a 2 mm
+# 12-strand HMPE braid).
+ACROBOT_CABLE_MASS = ("robot.cable_mass_per_length_kg_per_m=[0.0025]",)
+# Drum radius known to ±0.5 % and the homing zero to 2 mm (one sigma):
+# assumptions of a hand-calibrated laboratory winch.
+ACROBOT_DRUMS = (
+    "model_errors.drum_scale_error=!Uniform {min: -0.005, max: 0.005}",
+    "model_errors.length_offset_error_m=!Gaussian {mean: 0, stddev: 0.002}",
+)
+# A calibrated industrial camera's residuals: focal lengths 1 %, principal
+# point 3 px, k1 = -0.05 left uncorrected (assumptions).
+ACROBOT_CAMERA = (
+    "model_errors.focal_length_error=!Gaussian {mean: 0, stddev: 0.01}",
+    "model_errors.principal_point_error_px=!Gaussian {mean: 0, stddev: 3}",
+    "model_errors.distortion_k1=-0.05",
+)
+EFFECTS = {
+    "pulleys": ACROBOT_PULLEYS,
+    "cable_mass": ACROBOT_CABLE_MASS,
+    "drums": ACROBOT_DRUMS,
+    "camera": ACROBOT_CAMERA,
+}
+ALL_EFFECTS = tuple(o for e in EFFECTS.values() for o in e)
+PAPER_EXPERIMENTS = ("E1", "E2", "E3", "E4", "E5", "E6")
+POSE_ERROR_EXPERIMENTS = ("E1", "E2", "E4")
+
+# The cube: the tda pretension (tensions closest to 60 N, all >= 10 N)
+# instead of the scenario's max-min one, which drives one cable to 200 N and
+# stretches them all by 2-4 cm, so that 4 cm of slack slackens nothing.
+CUBE_PRETENSION = ("pretension=tda", "tda.tau_ref_N=60", "tda.tau_lb_N=10")
+# CoGiRo's cables: Dyneema SK78 12-strand braid, 8 mm (robots/cogiro.yaml):
+# about 0.040 kg/m (rope makers' data: 2.7 lb per 100 ft for a 5/16 in HMPE
+# braid).
+COGIRO_SAG = ("robot.cable_mass_per_length_kg_per_m=[0.04]",)
+
+
+def _mode(mode: str) -> tuple:
+    if mode == "none":
+        return ("tca.enabled=false",)
+    if mode == "tda":
+        return ("tension_management=tda",)
+    return ("tca.enabled=true",)
+
+
+def run_plan(quick: bool = False) -> dict:
+    """{study: {run: (scenario, overrides)}}: every run of the study."""
+    acrobot = {}
+    for e in PAPER_EXPERIMENTS:
+        acrobot[f"{e}_nominal"] = (e, ())
+        acrobot[f"{e}_real"] = (e, ALL_EFFECTS)
+    for e in POSE_ERROR_EXPERIMENTS:
+        for effect, overrides in EFFECTS.items():
+            acrobot[f"{e}_{effect}"] = (e, overrides)
+    cube = {}
+    for slack_cm in (4, 8):
+        for mode in ("none", "tca", "tda"):
+            cube[f"slack{slack_cm}_{mode}"] = (
+                "cube_E4",
+                CUBE_PRETENSION + (f"slack_m={slack_cm / 100}",) + _mode(mode),
+            )
+    cogiro = {}
+    for slack_cm in (4, 8):
+        for mode in ("none", "tca"):
+            cogiro[f"sag_slack{slack_cm}_{mode}"] = (
+                "cogiro_E4",
+                COGIRO_SAG + (f"slack_m={slack_cm / 100}",) + _mode(mode),
+            )
+    cogiro["straight_slack4_tca"] = ("cogiro_E4", ("slack_m=0.04",) + _mode("tca"))
+    cogiro["sag_long_tca"] = (
+        "cogiro_E4",
+        COGIRO_SAG + ("slack_m=0.04", "duration_s=30") + _mode("tca"),
+    )
+    plan = {"acrobot": acrobot, "cube": cube, "cogiro": cogiro}
+    if quick:
+        keep = {
+            "acrobot": ("E1_nominal", "E1_real"),
+            "cube": ("slack4_tca",),
+            "cogiro": ("sag_slack4_tca",),
+        }
+        plan = {s: {r: plan[s][r] for r in keep[s]} for s in STUDIES}
+    return plan
+
+
+# --- running ------------------------------------------------------------------------
+
+
+class _NotATerminal:
+    """A worker's stderr as a pipe, so that its progress bar stays silent."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def isatty(self) -> bool:
+        return False
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _worker_init() -> None:
+    sys.stderr = _NotATerminal(sys.stderr)
+
+
+def run_one(scenario: str, overrides, out) -> dict:
+    """Simulates one run into `out`; returns its meta.json (or the failure)."""
+    from cdpr_drake.model.scenario import load_scenario
+    from cdpr_drake.simulation.closed_loop import run
+
+    try:
+        return run(load_scenario(scenario, list(overrides)), out, meshcat=None).meta
+    except Exception as e:  # the run directory says so too
+        return {"status": "failed", "failure": str(e)}
+
+
+def run_study_runs(out, plan: dict, common=(), jobs=None) -> dict:
+    """Runs every run of `plan` into out/study/run, `jobs` at a time."""
+    from cdpr_drake.model.scenario import load_scenario
+
+    tasks = [
+        (study, name, scenario, tuple(common) + tuple(overrides))
+        for study, runs in plan.items()
+        for name, (scenario, overrides) in runs.items()
+    ]
+    for _, _, scenario, overrides in tasks:  # bad input fails here, once
+        load_scenario(scenario, list(overrides))
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
+    metas = {}
+    if jobs == 1:
+        for study, name, scenario, overrides in tasks:
+            metas[f"{study}/{name}"] = run_one(scenario, overrides, out / study / name)
+        return metas
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(
+        jobs, mp_context=context, initializer=_worker_init
+    ) as pool:
+        futures = {
+            pool.submit(run_one, scenario, overrides, out / study / name): (
+                f"{study}/{name}"
+            )
+            for study, name, scenario, overrides in tasks
+        }
+        for future in concurrent.futures.as_completed(futures):
+            metas[futures[future]] = future.result()
+    return metas
+
+
+def physics_check(run_dir) -> dict:
+    """The real-robot physics check of a run directory, {"ok": bool,
+    "checks": ...}: cdpr_drake.simulation.check_physics where it exists;
+    otherwise this module's own, smaller check (no cable pushes: the true
+    tensions at both ends are never below zero)."""
+    try:
+        from cdpr_drake.simulation.check_physics import check_physics
+    except ImportError:
+        check_physics = None
+    if check_physics is not None:
+        result = check_physics(run_dir)
+        ok = result.get("ok") if isinstance(result, dict) else bool(result)
+        return {"ok": bool(ok), "by": "check-physics", "checks": result}
+    _, s = read_run(run_dir)
+    lowest = min(
+        float(np.nanmin(s[k])) for k in ("tension_true", "tension_winch") if k in s
+    )
+    return {
+        "ok": lowest >= 0.0,
+        "by": "no cable pushing (the study's own check)",
+        "checks": {"lowest_true_tension_N": lowest},
+    }
+
+
+# --- what the findings read ---------------------------------------------------------
+
+
+class Runs:
+    """The runs of the study: meta, signals, metrics and physics check of
+    each, by "study/run"."""
+
+    def __init__(self, out):
+        self.out = Path(out)
+        self.meta, self.signals, self.metrics, self.physics = {}, {}, {}, {}
+        for study in STUDIES:
+            folder = self.out / study
+            if not folder.is_dir():
+                continue
+            for run_dir in sorted(folder.iterdir()):
+                if not has_signals(run_dir):
+                    continue
+                key = f"{study}/{run_dir.name}"
+                meta, s = read_run(run_dir)
+                stability = stability_offline(meta, s)
+                metrics = metrics_from_signals(meta, s, stability)
+                metrics["status"] = meta.get("status")
+                metrics["failure"] = meta.get("failure")
+                metrics["true_pose_error_m"] = true_goal_error(meta, s)
+                write_json(run_dir / "metrics.json", metrics)
+                self.meta[key], self.signals[key] = meta, s
+                self.metrics[key] = metrics
+                self.physics[key] = physics_check(run_dir)
+
+    def has(self, *keys) -> bool:
+        return all(k in self.metrics for k in keys)
+
+    def m(self, key: str, field: str):
+        return self.metrics[key][field]
+
+    def tau_t(self, key: str) -> float:
+        return float(self.meta[key]["scenario"]["tca"]["tau_threshold_N"])
+
+    def tension(self, key: str) -> np.ndarray:
+        return np.asarray(self.signals[key]["tension_measured"], dtype=float)
+
+    def recovery(self, key: str, cables=(1, 2)):
+        """When the last of `cables` is above τ_t for good (None: never, or
+        one was never slack)."""
+        r = self.m(key, "slack_recovery_time_s")
+        times = [r.get(f"C{c}") for c in cables]
+        return None if None in times else max(times)
+
+    def ended_ok(self, key: str) -> bool:
+        return self.m(key, "status") == "ok"
+
+    def taut_at_end(self, key: str) -> int:
+        return int(np.sum(self.tension(key)[-1] >= self.tau_t(key)))
+
+    def reproduce_verdicts(self, suffix: str) -> dict:
+        """reproduce's FINDINGS on the acrobot runs E1..E6 named E*_suffix."""
+        names = {e: f"acrobot/{e}_{suffix}" for e in PAPER_EXPERIMENTS}
+        present = {e: k for e, k in names.items() if k in self.metrics}
+        runs = {e: (self.meta[k], self.signals[k]) for e, k in present.items()}
+        summary = {e: self.metrics[k] for e, k in present.items()}
+        stability = {e: stability_offline(*runs[e]) for e in runs}
+        rows = evaluate(Evidence(runs, summary, stability))
+        return {r["paper"]: r["verdict"] for r in rows}
+
+
+def true_goal_error(meta: dict, s: dict) -> float:
+    """|p_WP(end) − desired_pose| (m): where the platform really ends."""
+    goal = np.asarray(meta["scenario"]["desired_pose"]["xyz"], dtype=float)
+    return float(np.linalg.norm(np.asarray(s["p_WP"][-1], dtype=float) - goal))
+
+
+def _fmt(value, unit="", digits=2) -> str:
+    if value is None:
+        return "never"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int | np.integer):
+        return f"{value}{unit}"
+    return f"{value:.{digits}f}{unit}"
+
+
+def _in(value, band) -> bool:
+    return value is not None and band[0] <= value <= band[1]
+
+
+def _finding(study, question, threshold, needs, result, verdict, changed=""):
+    return dict(
+        study=study,
+        question=question,
+        threshold=threshold,
+        needs=needs,
+        result=result,
+        verdict=verdict,
+        changed=changed,
+    )
+
+
+# --- the findings, fixed before the runs were looked at ------------------------------
+
+PAPER_POSE_BAND_M = (0.015, 0.06)  # "about 3 cm": x/2 to 2x, as reproduce
+PAPER_POSE_BAND_DEG = (1.0, 4.0)  # "about 2°"
+
+
+def _pose_error_cell(r: Runs, key: str) -> str:
+    return f"{100 * r.m(key, 'final_pose_error_m'):.1f} cm / " + _fmt(
+        r.m(key, "final_pose_error_deg"), "°", 1
+    )
+
+
+def _effect_table(r: Runs, e: str) -> str:
+    cells = [f"nominal {_pose_error_cell(r, f'acrobot/{e}_nominal')}"]
+    for effect in (*EFFECTS, "real"):
+        key = f"acrobot/{e}_{effect}"
+        if key in r.metrics:
+            cells.append(f"{effect} {_pose_error_cell(r, key)}")
+    return "; ".join(cells)
+
+
+def _additivity(r: Runs, e: str):
+    """(sum of the single effects' increments, the all-at-once increment)
+    of the final position error, m."""
+    base = r.m(f"acrobot/{e}_nominal", "final_pose_error_m")
+    single = sum(r.m(f"acrobot/{e}_{x}", "final_pose_error_m") - base for x in EFFECTS)
+    return single, r.m(f"acrobot/{e}_real", "final_pose_error_m") - base
+
+
+def _changed_verdicts(r: Runs) -> list[str]:
+    nominal, real = r.reproduce_verdicts("nominal"), r.reproduce_verdicts("real")
+    return [
+        f"{k}: {nominal[k]} → {real[k]}"
+        for k in nominal
+        if k in real and nominal[k] != real[k]
+    ]
+
+
+def _acrobot_findings() -> list:
+    rows = []
+    for e in POSE_ERROR_EXPERIMENTS:
+        key = f"acrobot/{e}_real"
+        rows.append(
+            _finding(
+                "acrobot",
+                f"Does {e}'s pose error reach the paper's about 3 cm / 2° with the "
+                "real-robot truth, untuned?",
+                "1.5–6 cm and 1–4° (about x: x/2 to 2x, as reproduce)",
+                (key,),
+                lambda r, key=key: _pose_error_cell(r, key),
+                lambda r, key=key: (
+                    _in(r.m(key, "final_pose_error_m"), PAPER_POSE_BAND_M)
+                    and _in(r.m(key, "final_pose_error_deg"), PAPER_POSE_BAND_DEG)
+                ),
+            )
+        )
+    for e in POSE_ERROR_EXPERIMENTS:
+        needs = tuple(f"acrobot/{e}_{x}" for x in (*EFFECTS, "nominal", "real"))
+        rows.append(
+            _finding(
+                "acrobot",
+                f"{e}: which effect contributes how much, and do the single "
+                "effects add up to all of them at once?",
+                "sum of the single-effect increments of the position error within "
+                "a factor 2 of the all-at-once increment (same sign)",
+                needs,
+                lambda r, e=e: (
+                    _effect_table(r, e)
+                    + "; increments sum {:.1f} mm, all {:.1f} mm".format(
+                        *(1e3 * v for v in _additivity(r, e))
+                    )
+                ),
+                lambda r, e=e: (
+                    _additivity(r, e)[0] * _additivity(r, e)[1] > 0
+                    and 0.5 <= _additivity(r, e)[0] / _additivity(r, e)[1] <= 2.0
+                ),
+            )
+        )
+    rows.append(
+        _finding(
+            "acrobot",
+            "Does the real-robot truth change any of reproduce's verdicts?",
+            "any verdict of reproduce's findings differs between the nominal and "
+            "the real truth on E1–E6",
+            tuple(
+                f"acrobot/{e}_{s}"
+                for e in PAPER_EXPERIMENTS
+                for s in ("nominal", "real")
+            ),
+            lambda r: "; ".join(_changed_verdicts(r)) or "none change",
+            lambda r: bool(_changed_verdicts(r)),
+        )
+    )
+    return rows
+
+
+CUBE_ANTAGONISTS = (5, 6, 7, 8)  # the bottom cables, pulling against C1-C4
+
+
+def _slack_at_start(r: Runs, key: str) -> list[int]:
+    tau = r.tension(key)
+    return [i + 1 for i in np.nonzero(tau[0] < r.tau_t(key))[0]]
+
+
+def _peak(r: Runs, key: str, cables) -> float:
+    tau = r.tension(key)
+    return float(np.max(tau[:, [c - 1 for c in cables]]))
+
+
+def _cube_findings() -> list:
+    rows = []
+    for slack in (4, 8):
+        k = f"cube/slack{slack}_none"
+        rows.append(
+            _finding(
+                "cube",
+                f"With {slack} cm of slack on C1/C2, are C1 and C2 slack at the "
+                "start (measured tension below τ_t)?",
+                "both C1 and C2 below τ_t = 10 N at t = 0",
+                (k,),
+                lambda r, k=k: (
+                    "slack at t = 0: "
+                    + (", ".join(f"C{c}" for c in _slack_at_start(r, k)) or "none")
+                ),
+                lambda r, k=k: {1, 2} <= set(_slack_at_start(r, k)),
+            )
+        )
+        for mode in ("none", "tca", "tda"):
+            k = f"cube/slack{slack}_{mode}"
+            label = {"none": "VS alone", "tca": "VS + TCA", "tda": "VS + TDA"}[mode]
+            rows.append(
+                _finding(
+                    "cube",
+                    f"{slack} cm, {label}: does the run end at the goal with every "
+                    "cable taut?",
+                    "status ok, converged to s*, all 8 cables ≥ τ_t at the end",
+                    (k,),
+                    lambda r, k=k: (
+                        f"{r.m(k, 'status')}"
+                        + (f" ({r.m(k, 'failure')})" if r.m(k, "failure") else "")
+                        + f", converged {_fmt(r.m(k, 'converged'))}, "
+                        f"{r.taut_at_end(k)} taut at the end, platform "
+                        f"{100 * r.m(k, 'true_pose_error_m'):.1f} cm from the goal"
+                    ),
+                    lambda r, k=k: (
+                        r.ended_ok(k) and r.m(k, "converged") and r.taut_at_end(k) == 8
+                    ),
+                )
+            )
+        k_tca, k_none = f"cube/slack{slack}_tca", f"cube/slack{slack}_none"
+        rows.append(
+            _finding(
+                "cube",
+                f"{slack} cm: antagonism — does TCA shortening the slack cables "
+                "drive the bottom cables C5–C8 above the rating?",
+                "peak measured tension of C5–C8 under TCA above max_tension 200 N "
+                "(YES is bad)",
+                (k_tca, k_none),
+                lambda r, a=k_tca, b=k_none: (
+                    f"peak C5–C8: {_peak(r, a, CUBE_ANTAGONISTS):.1f} N with TCA, "
+                    f"{_peak(r, b, CUBE_ANTAGONISTS):.1f} N without"
+                ),
+                lambda r, a=k_tca: _peak(r, a, CUBE_ANTAGONISTS) > 200.0,
+            )
+        )
+    return rows
+
+
+def _size(r: Runs, key: str) -> float:
+    """The diagonal of the robot's exit-point box, m."""
+    p_WA = np.asarray(r.meta[key]["robot"]["exit_points_W"], dtype=float)
+    return float(np.linalg.norm(p_WA.max(axis=0) - p_WA.min(axis=0)))
+
+
+def _cogiro_findings() -> list:
+    rows = []
+    for slack in (4, 8):
+        k = f"cogiro/sag_slack{slack}_none"
+        rows.append(
+            _finding(
+                "cogiro",
+                f"{slack} cm slack on sagging cables: does the measured tension of "
+                "C1/C2 stay above zero while they are slack (it never reaches 0)?",
+                "min over the run of C1/C2's measured tension > 0 N",
+                (k,),
+                lambda r, k=k: (
+                    f"min C1/C2 {np.min(r.tension(k)[:, :2]):.1f} N "
+                    f"(τ_t = {r.tau_t(k):.0f} N)"
+                ),
+                lambda r, k=k: float(np.min(r.tension(k)[:, :2])) > 0.0,
+            )
+        )
+        k = f"cogiro/sag_slack{slack}_tca"
+        rows.append(
+            _finding(
+                "cogiro",
+                f"{slack} cm, sagging cables: does the TCA still detect the slack "
+                "(C1/C2 below τ_t at t = 0) and recover it?",
+                "C1 and C2 below τ_t = 100 N at t = 0, both above it for good "
+                "within 2 s",
+                (k,),
+                lambda r, k=k: (
+                    "slack at t = 0: "
+                    + (", ".join(f"C{c}" for c in _slack_at_start(r, k)) or "none")
+                    + f"; recovered at {_fmt(r.recovery(k), ' s')}"
+                ),
+                lambda r, k=k: (
+                    {1, 2} <= set(_slack_at_start(r, k))
+                    and _in(r.recovery(k), (0.0, 2.0))
+                ),
+            )
+        )
+    a, c = "acrobot/E4_real", "cogiro/sag_slack4_tca"
+    rows.append(
+        _finding(
+            "cogiro",
+            "E4 on CoGiRo with sag against E4 on ACROBOT made real: pose error "
+            "relative to the robot's size, recovery time, Π > 0",
+            "CoGiRo's relative pose error at most ACROBOT's, recovery at most "
+            "ACROBOT's + 1 s, Π > 0 fraction at least ACROBOT's − 0.05",
+            (a, c),
+            lambda r: (
+                f"pose error / size: CoGiRo "
+                f"{r.m(c, 'final_pose_error_m') / _size(r, c):.4f}, ACROBOT "
+                f"{r.m(a, 'final_pose_error_m') / _size(r, a):.4f}; recovery "
+                f"{_fmt(r.recovery(c), ' s')} vs {_fmt(r.recovery(a), ' s')}; "
+                f"Π > 0 {r.m(c, 'stable_fraction'):.3f} vs "
+                f"{r.m(a, 'stable_fraction'):.3f}"
+            ),
+            lambda r: (
+                r.m(c, "final_pose_error_m") / _size(r, c)
+                <= r.m(a, "final_pose_error_m") / _size(r, a)
+                and r.recovery(c) is not None
+                and r.recovery(a) is not None
+                and r.recovery(c) <= r.recovery(a) + 1.0
+                and r.m(c, "stable_fraction") >= r.m(a, "stable_fraction") - 0.05
+            ),
+        )
+    )
+    s, n = "cogiro/sag_slack4_tca", "cogiro/straight_slack4_tca"
+    rows.append(
+        _finding(
+            "cogiro",
+            "Does sag change E4's outcome on CoGiRo (sag against straight cables)?",
+            "recovery times within 0.2 s and final pose errors within 5 mm",
+            (s, n),
+            lambda r: (
+                f"recovery {_fmt(r.recovery(s), ' s')} vs {_fmt(r.recovery(n), ' s')}"
+                f"; pose error {100 * r.m(s, 'final_pose_error_m'):.1f} vs "
+                f"{100 * r.m(n, 'final_pose_error_m'):.1f} cm"
+            ),
+            lambda r: (
+                r.recovery(s) is not None
+                and r.recovery(n) is not None
+                and abs(r.recovery(s) - r.recovery(n)) <= 0.2
+                and abs(r.m(s, "final_pose_error_m") - r.m(n, "final_pose_error_m"))
+                <= 0.005
+            ),
+        )
+    )
+    k = "cogiro/sag_long_tca"
+    rows.append(
+        _finding(
+            "cogiro",
+            "A 30 s run with sag and TCA: does it stay at the goal with all cables "
+            "taut?",
+            "status ok, converged, all 8 cables ≥ τ_t at the end",
+            (k,),
+            lambda r: (
+                f"{r.m(k, 'status')}, converged {_fmt(r.m(k, 'converged'))}, "
+                f"{r.taut_at_end(k)} taut at the end"
+            ),
+            lambda r: r.ended_ok(k) and r.m(k, "converged") and r.taut_at_end(k) == 8,
+        )
+    )
+    return rows
+
+
+def _physics_finding(study: str):
+    def keys(r):
+        return [k for k in r.metrics if k.startswith(study + "/")]
+
+    return _finding(
+        study,
+        "Does every run of the study pass the physics check?",
+        "every run's check ok",
+        (),
+        lambda r: (
+            f"{sum(r.physics[k]['ok'] for k in keys(r))} of {len(keys(r))} ok"
+            + "".join(f"; {k} fails" for k in keys(r) if not r.physics[k]["ok"])
+        ),
+        lambda r: bool(keys(r)) and all(r.physics[k]["ok"] for k in keys(r)),
+    )
+
+
+FINDINGS = [
+    *_acrobot_findings(),
+    _physics_finding("acrobot"),
+    *_cube_findings(),
+    _physics_finding("cube"),
+    *_cogiro_findings(),
+    _physics_finding("cogiro"),
+]
+
+
+def evaluate_findings(r: Runs) -> list[dict]:
+    """Every finding with its result and verdict (YES / NO, n/a when a run
+    it needs is missing), computed from the runs."""
+    rows = []
+    for f in FINDINGS:
+        row = dict(
+            study=f["study"],
+            question=f["question"],
+            threshold=f["threshold"],
+            runs=list(f["needs"]),
+            changed=f["changed"],
+        )
+        if not r.has(*f["needs"]):
+            row.update(result="not run", verdict="n/a")
+        else:
+            try:
+                row["result"] = f["result"](r)
+                row["verdict"] = "YES" if f["verdict"](r) else "NO"
+            except (TypeError, KeyError, ZeroDivisionError, ValueError) as e:
+                row.update(result=f"cannot tell ({e})", verdict="NO")
+        rows.append(row)
+    return rows
+
+
+# --- figures ------------------------------------------------------------------------
+
+
+def write_figures(r: Runs, out_dir) -> list[Path]:
+    """One PNG per study that has runs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    keys = [k for k in r.metrics if k.startswith("acrobot/")]
+    if keys:
+        fig, ax = plt.subplots(figsize=(7, 3.2))
+        variants = ("nominal", *EFFECTS, "real")
+        for j, e in enumerate(POSE_ERROR_EXPERIMENTS):
+            for i, v in enumerate(variants):
+                k = f"acrobot/{e}_{v}"
+                if k in r.metrics:
+                    ax.bar(
+                        j * (len(variants) + 1) + i,
+                        100 * r.m(k, "final_pose_error_m"),
+                        color=f"C{i}",
+                        label=v if j == 0 else None,
+                    )
+        ax.axhspan(1.5, 6.0, color="0.9", zorder=-1, label="paper: about 3 cm")
+        ax.set_xticks(
+            [j * (len(variants) + 1) + len(variants) / 2 - 0.5 for j in range(3)],
+            POSE_ERROR_EXPERIMENTS,
+        )
+        ax.set_ylabel("final pose error [cm]")
+        ax.set_title("ACROBOT made real: each effect alone, then all")
+        ax.legend(fontsize=7, ncol=3)
+        paths.append(_save(fig, out_dir / "future_work_acrobot.png"))
+    for study, cables, title in (
+        ("cube", (1, 2, 5, 6), "fully-constrained cube, 4 cm slack on C1/C2"),
+        ("cogiro", (1, 2), "CoGiRo, sagging cables, slack on C1/C2"),
+    ):
+        keys = [k for k in r.metrics if k.startswith(study + "/")]
+        if not keys:
+            continue
+        fig, axes = plt.subplots(1, 2, figsize=(8, 3.2))
+        for k in keys:
+            if "slack8" in k or "long" in k:
+                continue
+            t = np.asarray(r.signals[k]["t"])
+            tau = r.tension(k)
+            for c in cables:
+                axes[0].plot(t, tau[:, c - 1], lw=0.8, label=f"{k.split('/')[1]} C{c}")
+            axes[1].plot(
+                t, np.asarray(r.signals[k]["n_taut"]), lw=0.8, label=k.split("/")[1]
+            )
+        axes[0].axhline(r.tau_t(keys[0]), color="k", ls=":", lw=0.8)
+        axes[0].set_xlabel("t [s]")
+        axes[0].set_ylabel("measured tension [N]")
+        axes[1].set_xlabel("t [s]")
+        axes[1].set_ylabel("taut cables")
+        axes[0].legend(fontsize=5)
+        axes[1].legend(fontsize=6)
+        fig.suptitle(title, fontsize=9)
+        paths.append(_save(fig, out_dir / f"future_work_{study}.png"))
+    return paths
+
+
+def _save(fig, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+# --- report -------------------------------------------------------------------------
+
+TITLES = {
+    "acrobot": "1. ACROBOT made real (E1–E6)",
+    "cube": "2. A fully-constrained CDPR (the cube)",
+    "cogiro": "3. A large-scale CDPR with elastic, sagging cables (CoGiRo-class)",
+}
+
+LEAVES_OUT = (
+    "The model leaves out: the cable's dynamics along and across its length "
+    "(the catenary is quasi-static: no cable vibration, no travelling waves); "
+    "friction in pulleys and drums and the winch's motor and current loop "
+    "(a first-order velocity lag stands for them); cable creep and hysteresis; "
+    "the frame's own flexibility (folded into an effective EA); the pulley "
+    "and drum calibration of the real robots (values here are assumptions or "
+    "rope makers' data, named in analysis/future_work.py); the image "
+    "processing's own noise and failure modes (geometric camera); cable–cable "
+    "and cable–platform contact (detected, not simulated). The cube is a "
+    "stand-in, not a built robot; the CoGiRo-class robot is ACROBOT's layout "
+    "scaled to CoGiRo's frame, not CoGiRo's measured geometry (CASPR's own "
+    "CoGiRo files are not in this repository; the test fixture of that name "
+    "is not CoGiRo's data)."
+)
+
+
+def report_text(rows: list[dict], settings: str, figures: list[Path]) -> str:
+    lines = [
+        "# The paper's future work, answered in simulation",
+        "",
+        f"Settings: {settings}. Generated by `cdpr-drake study future-work`; every "
+        "verdict is computed from the run directories next to this file "
+        "(analysis/future_work.py, FINDINGS). Each question and threshold was "
+        "fixed before the runs were looked at; a threshold changed afterwards "
+        "says so below its table.",
+        "",
+    ]
+    for study in STUDIES:
+        mine = [x for x in rows if x["study"] == study]
+        lines += [
+            f"## {TITLES[study]}",
+            "",
+            "| question | threshold (fixed in advance) | result | verdict |",
+            "|---|---|---|---|",
+        ]
+        for x in mine:
+            lines.append(
+                f"| {x['question']} | {x['threshold']} | {x['result']} | "
+                f"{x['verdict']} |"
+            )
+        changed = [x for x in mine if x["changed"]]
+        lines.append("")
+        for x in changed:
+            lines.append(f"- Threshold changed after a result: {x['changed']}")
+        for p in figures:
+            if p.stem.endswith(study):
+                lines += [f"![{study}](figures/{p.name})", ""]
+    lines += ["## What the model leaves out", "", LEAVES_OUT, ""]
+    return "\n".join(lines)
+
+
+def analyse(out, settings: str = "") -> list[dict]:
+    """Metrics, figures, summary.json, findings.json and report.md from the
+    run directories in `out`. Returns the findings."""
+    out = Path(out)
+    r = Runs(out)
+    write_json(out / "summary.json", r.metrics)
+    rows = evaluate_findings(r)
+    write_json(out / "findings.json", rows)
+    write_json(out / "physics.json", r.physics)
+    figures = write_figures(r, out / "figures") if r.metrics else []
+    (out / "report.md").write_text(report_text(rows, settings, figures))
+    return rows
+
+
+def future_work(out="runs/future-work", quick=False, jobs=None, camera="geometric"):
+    """Runs the three studies (module docstring) and writes the report.
+    `quick`: four 2 s runs, for the tests. Returns the findings."""
+    out = Path(out)
+    start = time.perf_counter()
+    common = [f"camera.mode={camera}", "record=false"]
+    if quick:
+        common.append("duration_s=2")
+    run_study_runs(out, run_plan(quick), common, jobs)
+    wall = time.perf_counter() - start
+    settings = (
+        f"{camera} camera{', quick (2 s runs)' if quick else ''}, "
+        f"{math.ceil(wall)} s of wall time for the runs on {os.cpu_count()} cores"
+    )
+    return analyse(out, settings)
