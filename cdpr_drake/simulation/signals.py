@@ -123,9 +123,17 @@ class LoggedSignals(SignalSink):
         n = min(v.FindLog(root_context).num_samples() for v in self.loggers.values())
         if n <= self.samples:
             return
-        chunk = read_logger_rows(self.loggers, root_context, self.samples, n)
+        # Derived over two rows at least (one before the chunk's, or its only
+        # one twice): numpy multiplies a stack of one 3×3 through BLAS, which
+        # may round otherwise than the whole run's stack.
+        start = max(self.samples - 1, 0)
+        chunk = read_logger_rows(self.loggers, root_context, start, n)
+        if n - start < 2:
+            chunk = {k: np.concatenate([v, v]) for k, v in chunk.items()}
         if self.derive is not None:
             self.derive(chunk)
+        rows = slice(self.samples - start, n - start)
+        chunk = {k: v[rows] for k, v in chunk.items()}
         if self.num_chunks == 0:
             self.folder.mkdir(parents=True, exist_ok=True)
             if self.constants:

@@ -100,6 +100,9 @@ def test_an_interrupt_in_the_loop(tmp_path, monkeypatch, capsys, command, name):
     assert meta["num_derivative_evaluations"] > 0
     t = _signals(command, tmp_path)["t"]
     assert len(t) >= 1 and t[0] == 0.0 and t[-1] <= meta["sim_time_s"] + 1e-9
+    assert meta["samples"] == len(t)
+    # signals.npz supersedes the chunks of a run that was not killed.
+    assert (tmp_path / "signals").is_dir() == (command == "tracking")
     # The handlers are back as they were.
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     assert signal.getsignal(signal.SIGTERM) == sigterm

@@ -8,6 +8,7 @@ import json
 import os
 import signal
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from cdpr_drake.simulation.harness import (
     RunEnding,
     RunSetup,
     Terminated,
+    Watchdog,
     exit_status,
     run_to_directory,
     sigterm_interrupts,
@@ -270,3 +272,119 @@ def test_exit_status():
     assert exit_status({"status": "interrupted", "signal": "SIGINT"}) == 130
     assert exit_status({"status": "interrupted"}) == 130
     assert Outcome().real_time_factor is None  # nothing simulated
+
+
+class Sleeper(LeafSystem):
+    """A block that sleeps `delay` s of wall time in a publish event every
+    `period` s of simulated time: a run slower than real time."""
+
+    def __init__(self, period, delay):
+        super().__init__()
+        self.delay = delay
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
+
+    def _publish(self, context):
+        time.sleep(self.delay)
+        return EventStatus.Succeeded()
+
+
+class Streamed(Recorder):
+    """A Recorder that also notes the simulated time of every `stream`."""
+
+    def __init__(self, integrator):
+        super().__init__(integrator)
+        self.streamed = []
+
+    def stream(self, root_context):
+        self.streamed.append(root_context.get_time())
+        self.samples = len(self.streamed)
+
+
+def _slow_setup(duration, period, delay, rate=0.0, **kw):
+    """x' = 1 with a Sleeper, in fixed steps of 0.01 s; `rate` paces it."""
+    b = DiagramBuilder()
+    one = b.AddSystem(ConstantVectorSource([1.0]))
+    integrator = b.AddSystem(Integrator(1))
+    b.Connect(one.get_output_port(), integrator.get_input_port())
+    b.AddSystem(Sleeper(period, delay))
+    simulator = Simulator(b.Build())
+    ApplySimulatorConfig(
+        SimulatorConfig(
+            integration_scheme="runge_kutta2",
+            max_step_size=0.01,
+            target_realtime_rate=rate,
+        ),
+        simulator,
+    )
+    return RunSetup(simulator, duration, "test", sink=Streamed(integrator), **kw)
+
+
+def test_the_watchdog_fails_a_run_below_its_floor_with_the_likely_cause():
+    # About 10x real time (1 ms of sleep per 10 ms simulated), under a floor
+    # of 1000x over 0.3 s of wall time.
+    setup = _slow_setup(
+        100.0,
+        0.01,
+        0.001,
+        watchdog=Watchdog(min_real_time_factor=1000.0, window_s=0.3),
+        stream_period_s=0.05,
+    )
+    outcome, _ = simulate_to_outcome(setup)
+    assert outcome.status == "failed" and outcome.error is None
+    assert outcome.failure.startswith("too slow: ")
+    assert "below the watchdog's floor of 1000x" in outcome.failure
+    assert "likely cause: " in outcome.failure
+    assert 0.0 < outcome.sim_time_s < 100.0
+    assert outcome.wall_time_s >= 0.3
+
+
+def test_no_watchdog_for_a_paced_run_and_the_same_signals():
+    floor = Watchdog(min_real_time_factor=1000.0, window_s=0.2)
+    paced = _slow_setup(0.5, 0.1, 0.0, rate=1.0, watchdog=floor, stream_period_s=0.1)
+    outcome, signals = simulate_to_outcome(paced)
+    assert outcome.status == "ok"
+    assert outcome.wall_time_s >= 0.5  # paced at real time
+    assert len(paced.sink.streamed) >= 3  # streamed while it slept
+    unpaced = _slow_setup(0.5, 0.1, 0.0, watchdog=None)
+    _, expected = simulate_to_outcome(unpaced)
+    np.testing.assert_array_equal(signals["x"], expected["x"])
+    steps = [
+        s.simulator.get_integrator().get_num_steps_taken() for s in (paced, unpaced)
+    ]
+    assert steps[0] == steps[1]
+
+
+def test_a_sigterm_stops_a_run_paced_far_below_real_time():
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals need the main thread")
+    # Paced at a millionth of real time, 1 s would take 11 days.
+    setup = _slow_setup(1.0, 0.1, 0.0, rate=1.0e-6)
+    threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGTERM)).start()
+    start = time.perf_counter()
+    with sigterm_interrupts():
+        outcome, _ = simulate_to_outcome(setup)
+    assert outcome.status == "interrupted" and outcome.signal == "SIGTERM"
+    assert time.perf_counter() - start < 10.0  # generous: it stops at once
+
+
+def test_the_sink_streams_about_once_a_period_of_wall_time():
+    setup = _slow_setup(0.4, 0.01, 0.005, watchdog=None, stream_period_s=0.05)
+    outcome, _ = simulate_to_outcome(setup)
+    assert outcome.status == "ok"
+    streamed = setup.sink.streamed
+    # About 0.2 s of wall time (and more on a busy machine), one a 0.05 s.
+    assert 2 <= len(streamed) <= outcome.wall_time_s / 0.05 + 1
+    assert np.all(np.diff(streamed) > 0)
+    assert outcome.fields["samples"] == len(streamed)
+
+
+@pytest.mark.parametrize(
+    "dt_sim, steps, events, cause",
+    [
+        (0.01, 10, 5000, "events per simulated second"),
+        (0.01, 100000, 10, "integrator steps of 1e-07 s"),
+        (0.01, 10, 10, "slow steps"),
+    ],
+)
+def test_the_watchdog_names_the_likely_cause(dt_sim, steps, events, cause):
+    assert cause in Watchdog().cause(dt_sim, steps, events)
