@@ -135,7 +135,7 @@ def run_plan(quick: bool = False) -> dict:
     plan = {"acrobot": acrobot, "cube": cube, "cogiro": cogiro}
     if quick:
         keep = {
-            "acrobot": ("E1_nominal", "E1_real"),
+            "acrobot": ("E1_real",),
             "cube": ("slack4_tca",),
             "cogiro": ("sag_slack4_tca",),
         }
@@ -207,18 +207,22 @@ def run_study_runs(out, plan: dict, common=(), jobs=None) -> dict:
 
 
 def physics_check(run_dir) -> dict:
-    """The real-robot physics check of a run directory, {"ok": bool,
-    "checks": ...}: cdpr_drake.simulation.check_physics where it exists;
-    otherwise this module's own, smaller check (no cable pushes: the true
-    tensions at both ends are never below zero)."""
+    """The real-robot physics check of a run directory (check-physics:
+    static balance at rest, no cable pushing, no energy created), as
+    {"ok": bool, "by": ..., "checks": ...}; where that check is not there,
+    this module's own smaller one (no cable pushes: the true tensions are
+    never below zero). A check that cannot run is "ok": False with its
+    error: a verdict is never YES on a check that did not run."""
     try:
         from cdpr_drake.simulation.check_physics import check_physics
     except ImportError:
         check_physics = None
     if check_physics is not None:
-        result = check_physics(run_dir)
-        ok = result.get("ok") if isinstance(result, dict) else bool(result)
-        return {"ok": bool(ok), "by": "check-physics", "checks": result}
+        try:
+            report = check_physics(run_dir)
+        except Exception as e:  # the study goes on; the finding says so
+            return {"ok": False, "by": "check-physics", "error": repr(e)}
+        return {"ok": report.passed, "by": "check-physics", **report.to_dict()}
     _, s = read_run(run_dir)
     lowest = min(
         float(np.nanmin(s[k])) for k in ("tension_true", "tension_winch") if k in s
@@ -270,6 +274,16 @@ class Runs:
 
     def tension(self, key: str) -> np.ndarray:
         return np.asarray(self.signals[key]["tension_measured"], dtype=float)
+
+    def identical(self, a: str, b: str) -> bool:
+        """Whether two runs logged the same features and pose, bit for bit."""
+        return all(
+            np.array_equal(self.signals[a][k], self.signals[b][k])
+            for k in ("features", "p_WP", "p_WP_hat")
+        )
+
+    def true_tension(self, key: str) -> np.ndarray:
+        return np.asarray(self.signals[key]["tension_true"], dtype=float)
 
     def recovery(self, key: str, cables=(1, 2)):
         """When the last of `cables` is above τ_t for good (None: never, or
@@ -344,7 +358,11 @@ def _effect_table(r: Runs, e: str) -> str:
     for effect in (*EFFECTS, "real"):
         key = f"acrobot/{e}_{effect}"
         if key in r.metrics:
-            cells.append(f"{effect} {_pose_error_cell(r, key)}")
+            same = effect != "real" and r.identical(key, f"acrobot/{e}_nominal")
+            cells.append(
+                f"{effect} {_pose_error_cell(r, key)}"
+                + (" (signals identical to nominal: no effect)" if same else "")
+            )
     return "; ".join(cells)
 
 
@@ -436,6 +454,27 @@ def _peak(r: Runs, key: str, cables) -> float:
     return float(np.max(tau[:, [c - 1 for c in cables]]))
 
 
+def _antagonism(r: Runs, key: str) -> str:
+    """Which cables start below τ_t and their recovery, and the peak against
+    the start of the others' tensions before the run's last second."""
+    tau, t = r.tension(key), np.asarray(r.signals[key]["t"], dtype=float)
+    low = r.m(key, "slack_recovery_time_s")
+    others = [i for i in range(tau.shape[1]) if f"C{i + 1}" not in low]
+    before = t <= t[-1] - 1.0
+    cells = [
+        "below τ_t at t = 0: "
+        + ", ".join(f"{c} (recovered {_fmt(v, ' s')})" for c, v in low.items())
+    ]
+    if others and before.any():
+        rise = {i + 1: (tau[0, i], float(np.max(tau[before, i]))) for i in others}
+        top = sorted(rise.items(), key=lambda x: x[1][0] - x[1][1])[:3]
+        cells.append(
+            "largest rises of the others: "
+            + ", ".join(f"C{c} {a:.0f} → {b:.0f} N" for c, (a, b) in top)
+        )
+    return "; ".join(cells)
+
+
 def _cube_findings() -> list:
     rows = []
     for slack in (4, 8):
@@ -476,6 +515,22 @@ def _cube_findings() -> list:
                     ),
                 )
             )
+        k = f"cube/slack{slack}_tca"
+        rows.append(
+            _finding(
+                "cube",
+                f"{slack} cm, VS + TCA: are the cables below τ_t at t = 0 "
+                "recovered, and how do the other cables' tensions move meanwhile?",
+                "every cable below τ_t at t = 0 above it for good by the end",
+                (k,),
+                lambda r, k=k: _antagonism(r, k),
+                lambda r, k=k: all(
+                    v is not None for v in r.m(k, "slack_recovery_time_s").values()
+                ),
+                changed="added after the runs showed that the slack moves at once "
+                "to other cables than C1/C2",
+            )
+        )
         k_tca, k_none = f"cube/slack{slack}_tca", f"cube/slack{slack}_none"
         rows.append(
             _finding(
@@ -517,6 +572,28 @@ def _cogiro_findings() -> list:
                     f"(τ_t = {r.tau_t(k):.0f} N)"
                 ),
                 lambda r, k=k: float(np.min(r.tension(k)[:, :2])) > 0.0,
+            )
+        )
+        rows.append(
+            _finding(
+                "cogiro",
+                f"{slack} cm slack on sagging cables: at the start, and over the "
+                "run, does the true tension of C1/C2 at the platform stay above "
+                "zero (a hanging cable pulls with its weight)?",
+                "C1/C2's true tension at t = 0 > 0 N, and its minimum over the "
+                "run > 0 N",
+                (k,),
+                lambda r, k=k: (
+                    "at t = 0: "
+                    + ", ".join(f"{v:.1f} N" for v in r.true_tension(k)[0, :2])
+                    + f"; min {np.min(r.true_tension(k)[:, :2]):.2f} N at "
+                    f"{int(np.sum(r.true_tension(k)[:, :2].min(axis=1) <= 0))} "
+                    f"of {len(r.true_tension(k))} samples"
+                ),
+                lambda r, k=k: float(np.min(r.true_tension(k)[:, :2])) > 0.0,
+                changed="added after the run above: its measured tension went "
+                "below zero through the sensors' 2.5 N accuracy, which does not "
+                "answer the question about the cable itself",
             )
         )
         k = f"cogiro/sag_slack{slack}_tca"
@@ -605,6 +682,20 @@ def _cogiro_findings() -> list:
     return rows
 
 
+def _physics_failures(r: Runs, failing: list) -> str:
+    """The failing runs grouped by what failed: "; <what>: runs"."""
+    groups = {}
+    for key in failing:
+        p = r.physics[key]
+        if "error" in p:
+            what = f"the check could not run ({p['error']})"
+        else:
+            names = [c["name"] for c in p.get("checks", []) if not c["passed"]]
+            what = "fails " + (", ".join(names) or "(see physics.json)")
+        groups.setdefault(what, []).append(key.split("/", 1)[1])
+    return "".join(f"; {what}: {', '.join(keys)}" for what, keys in groups.items())
+
+
 def _physics_finding(study: str):
     def keys(r):
         return [k for k in r.metrics if k.startswith(study + "/")]
@@ -616,7 +707,8 @@ def _physics_finding(study: str):
         (),
         lambda r: (
             f"{sum(r.physics[k]['ok'] for k in keys(r))} of {len(keys(r))} ok"
-            + "".join(f"; {k} fails" for k in keys(r) if not r.physics[k]["ok"])
+            + _physics_failures(r, [k for k in keys(r) if not r.physics[k]["ok"]])
+            + f" (by {', '.join(sorted({r.physics[k]['by'] for k in keys(r)}))})"
         ),
         lambda r: bool(keys(r)) and all(r.physics[k]["ok"] for k in keys(r)),
     )
@@ -756,7 +848,131 @@ LEAVES_OUT = (
 )
 
 
-def report_text(rows: list[dict], settings: str, figures: list[Path]) -> str:
+def discussion(r: Runs) -> list[str]:
+    """A short discussion of each study, its numbers read from the runs
+    (a study whose runs are missing is skipped)."""
+    out = []
+    keys = [
+        f"acrobot/{e}_{v}"
+        for e in POSE_ERROR_EXPERIMENTS
+        for v in ("nominal", "real", *EFFECTS)
+    ]
+    if r.has(*keys):
+        err = {k: 100 * r.m(k, "final_pose_error_m") for k in keys}
+        gain = {
+            x: max(
+                abs(err[f"acrobot/{e}_{x}"] - err[f"acrobot/{e}_nominal"])
+                for e in POSE_ERROR_EXPERIMENTS
+            )
+            for x in EFFECTS
+        }
+        top = max(gain, key=gain.get)
+        out.append(
+            "**ACROBOT made real.** With the robot as built in the truth and the "
+            "paper's model in the controller, E1, E2, E4 end with the estimate "
+            + ", ".join(
+                f"{err[f'acrobot/{e}_real']:.1f} cm" for e in POSE_ERROR_EXPERIMENTS
+            )
+            + " from the true pose (nominal truth: "
+            + ", ".join(
+                f"{err[f'acrobot/{e}_nominal']:.1f} cm" for e in POSE_ERROR_EXPERIMENTS
+            )
+            + f"). The largest single effect is {top} (up to {gain[top]:.1f} cm); "
+            + ", ".join(f"{x} {gain[x]:.2f} cm" for x in EFFECTS if x != top)
+            + ". Each number is one seed of the model errors: differences of a "
+            "few millimetres are within what another seed could give (not "
+            "measured here), and the real truth moves E4's error down as well "
+            "as E1's up, so the realistic effects do not simply add a bias."
+        )
+    keys = [f"cube/slack4_{m}" for m in ("none", "tca", "tda")]
+    if r.has(*keys):
+        k = "cube/slack4_tca"
+        out.append(
+            "**A fully-constrained CDPR.** On the cube, lengthening the top "
+            "cables C1/C2 does not slacken them: the platform sinks and the "
+            "slack moves at once to the antagonists ("
+            + ", ".join(
+                _slack_at_start(r, "cube/slack4_none")
+                and [f"C{c}" for c in _slack_at_start(r, "cube/slack4_none")]
+                or ["none"]
+            )
+            + " below τ_t at t = 0 with 4 cm). The TCA then shortens the cable "
+            "that is low, and in a fully-constrained robot that raises the "
+            "opposite cables' tensions instead of restoring the low one ("
+            + _antagonism(r, k)
+            + f"); the run ends {r.m(k, 'status')}"
+            + (f" ({r.m(k, 'failure')})" if r.m(k, "failure") else "")
+            + ". The TCA's premise, that a cable below τ_t is slack and "
+            "shortening it makes it taut, holds on a suspended robot, where "
+            "gravity is the antagonist; on a fully-constrained one a low "
+            "tension can be the pose's tension distribution, and the TCA "
+            "fights the other cables. The TDA-based correction, which asks "
+            "for a whole tension distribution, ends "
+            + r.m("cube/slack4_tda", "status")
+            + (
+                f" ({r.m('cube/slack4_tda', 'failure')})"
+                if r.m("cube/slack4_tda", "failure")
+                else ""
+            )
+            + "; this study does not settle why."
+        )
+    keys = [
+        "cogiro/sag_slack4_none",
+        "cogiro/sag_slack4_tca",
+        "cogiro/straight_slack4_tca",
+    ]
+    if r.has(*keys):
+        k = "cogiro/sag_slack4_none"
+        out.append(
+            "**A large-scale CDPR with sagging cables.** On the CoGiRo-class "
+            "robot with 8 mm HMPE cables (0.04 kg/m), a cable given 4 cm of "
+            "slack still pulls "
+            + ", ".join(f"{v:.0f} N" for v in r.true_tension(k)[0, :2])
+            + " with its own weight at the platform, far below τ_t = "
+            f"{r.tau_t(k):.0f} N, so the TCA detects it as slack all the same "
+            "and recovers it at "
+            + _fmt(r.recovery("cogiro/sag_slack4_tca"), " s")
+            + " (straight cables: "
+            + _fmt(r.recovery("cogiro/straight_slack4_tca"), " s")
+            + "). On a robot this size τ_t is set by the workspace and the "
+            "sensors, not by the sag: the sag of a slack 10 m cable carries "
+            "tens of newtons, the threshold hundreds."
+        )
+    return out or ["(the full study's runs are needed for the discussion)"]
+
+
+def open_points(r: Runs) -> list[str]:
+    """What the runs show that this study does not answer or that the
+    simulator does not do yet, read from the runs."""
+    points = []
+    for e in POSE_ERROR_EXPERIMENTS:
+        for x in EFFECTS:
+            a, b = f"acrobot/{e}_{x}", f"acrobot/{e}_nominal"
+            if r.has(a, b) and r.identical(a, b):
+                points.append(
+                    f"{a}: the {x} effect leaves the run bit for bit as the "
+                    "nominal one: its errors are drawn (meta.json's "
+                    "model_error_samples) but not applied by this version of "
+                    "the plant or camera"
+                )
+    errors = sorted({p["error"] for p in r.physics.values() if "error" in p})
+    for error in errors:
+        points.append(f"check-physics could not run: {error}")
+    for k in r.metrics:
+        s = r.signals[k]
+        w = r.meta[k]["robot"].get("cable_mass_per_length_kg_per_m")
+        if w and max(w) > 0:
+            zero = int(np.sum(np.asarray(s["tension_true"]) <= 0.0))
+            if zero:
+                points.append(
+                    f"{k}: {zero} sample(s) of a cable's true tension are exactly "
+                    "0 N although every cable has mass (a hanging cable pulls "
+                    "with its weight)"
+                )
+    return points
+
+
+def report_text(r: Runs, rows: list[dict], settings: str, figures: list[Path]) -> str:
     lines = [
         "# The paper's future work, answered in simulation",
         "",
@@ -787,6 +1003,12 @@ def report_text(rows: list[dict], settings: str, figures: list[Path]) -> str:
         for p in figures:
             if p.stem.endswith(study):
                 lines += [f"![{study}](figures/{p.name})", ""]
+    lines += ["## Discussion", ""]
+    for paragraph in discussion(r):
+        lines += [paragraph, ""]
+    lines += ["## Open points the runs show", ""]
+    lines += [f"- {x}" for x in open_points(r)] or ["- none"]
+    lines.append("")
     lines += ["## What the model leaves out", "", LEAVES_OUT, ""]
     return "\n".join(lines)
 
@@ -801,13 +1023,13 @@ def analyse(out, settings: str = "") -> list[dict]:
     write_json(out / "findings.json", rows)
     write_json(out / "physics.json", r.physics)
     figures = write_figures(r, out / "figures") if r.metrics else []
-    (out / "report.md").write_text(report_text(rows, settings, figures))
+    (out / "report.md").write_text(report_text(r, rows, settings, figures))
     return rows
 
 
 def future_work(out="runs/future-work", quick=False, jobs=None, camera="geometric"):
     """Runs the three studies (module docstring) and writes the report.
-    `quick`: four 2 s runs, for the tests. Returns the findings."""
+    `quick`: three 2 s runs, for the tests. Returns the findings."""
     out = Path(out)
     start = time.perf_counter()
     common = [f"camera.mode={camera}", "record=false"]

@@ -67,8 +67,13 @@ def add_all(sub) -> None:
     p.set_defaults(func=run_experiment)
 
     p = sub.add_parser("diagram", help="write the Graphviz picture of Fig. 4")
-    p.add_argument("--out", default="fig4.svg", help=".svg, .png or .dot")
+    p.add_argument("--out", default="fig4.svg", help=".svg, .png, .pdf or .dot")
     p.add_argument("experiment", nargs="?", default="E4")
+    p.add_argument(
+        "--with-loggers",
+        action="store_true",
+        help="also draw the log sinks and the exported output ports",
+    )
     p.set_defaults(func=write_diagram)
 
     p = sub.add_parser(
@@ -135,7 +140,7 @@ def add_all(sub) -> None:
     p.add_argument("name", choices=["future-work"], help="the study")
     p.add_argument("--out", default="runs/future-work", help="output folder")
     p.add_argument("--jobs", type=int, default=None, help="parallel runs (cores)")
-    p.add_argument("--quick", action="store_true", help="four 2 s runs (tests)")
+    p.add_argument("--quick", action="store_true", help="three 2 s runs (tests)")
     p.set_defaults(func=study)
 
     p = sub.add_parser(
@@ -381,27 +386,16 @@ def run_experiment(args) -> int:
 
 
 def write_diagram(args) -> int:
-    import shutil
-    import subprocess
-
+    from analysis.block_diagram import write_diagram
     from cdpr_drake.assembly.closed_loop import make_diagram
     from cdpr_drake.model.scenario import load_scenario
 
-    diagram, _ = make_diagram(load_scenario(args.experiment))
-    dot = diagram.GetGraphvizString(max_depth=1)
-    out = Path(args.out)
-    if out.suffix == ".dot":
-        out.write_text(dot)
-    else:
-        if shutil.which("dot") is None:
-            raise ConfigError(
-                f"--out {out}: rendering {out.suffix} needs Graphviz's `dot` "
-                "(apt-get install graphviz); use a .dot file instead"
-            )
-        fmt = out.suffix.lstrip(".") or "svg"
-        subprocess.run(
-            ["dot", f"-T{fmt}", "-o", str(out)], input=dot.encode(), check=True
+    if Path(args.out).suffix not in (".svg", ".png", ".pdf", ".dot"):
+        raise ConfigError(
+            f"--out: expected a .svg, .png, .pdf or .dot file, got {args.out}"
         )
+    diagram, _ = make_diagram(load_scenario(args.experiment))
+    out = write_diagram(diagram, args.out, with_loggers=args.with_loggers)
     print(f"diagram: {out}")
     return 0
 
