@@ -427,7 +427,7 @@ def _pending_row(sample: Sample, status: str = "pending", failure=None) -> dict:
     }
 
 
-def _finished_result(out: Path, sample: Sample) -> dict | None:
+def finished_result(out: Path, sample: Sample) -> dict | None:
     """The row of results/<name>.json if it is a finished result of this
     sample's scenario, else None."""
     try:
@@ -910,7 +910,7 @@ def sweep(
     table = _Table(spec, samples, out)
     todo = []
     for s in samples:
-        row = _finished_result(out, s)
+        row = finished_result(out, s)
         if row is None:
             todo.append(s)
         else:

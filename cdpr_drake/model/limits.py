@@ -39,7 +39,11 @@ goes on. The bounds:
   separator, no `..`, so nothing is written outside the folder asked for.
 - Implausible, warned: an inertia whose principal moments are more than
   INERTIA_RATIO times off those of a solid box of the platform's mass and
-  size (its anchor points' bounding box), as CASPR's 1 kg·m² placeholders.
+  size (its anchor points' bounding box). Mass within that box gives at
+  most 3 times the solid box's moment (all of it at the corners); 10 leaves
+  room for mass beyond the anchors (tooling, a camera arm). CASPR's 1 kg·m²
+  placeholders are what it catches: 96 times the box on CASPR's ACROBOT
+  (1 kg, 0.33 × 0.35 × 0.13 m), which a bound of 100 would pass.
 """
 
 import math
@@ -68,7 +72,7 @@ FIELD_OF_VIEW_DEG = (1.0, 170.0)
 # AprilTag 36h11 has 587 codes (cv2.aruco.DICT_APRILTAG_36h11).
 TAG_36H11_IDS = 587
 
-INERTIA_RATIO = 100.0
+INERTIA_RATIO = 10.0
 
 # kinematics.GRAVITY_W's magnitude (kinematics imports robot, which checks
 # the weight against the cables before kinematics exists).

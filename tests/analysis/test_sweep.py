@@ -21,6 +21,7 @@ import pytest
 from analysis.sweep import (
     DEFAULT_MAX_RUNS,
     check_size,
+    finished_result,
     load_spec,
     make_samples,
     sweep,
@@ -167,10 +168,8 @@ def test_a_changed_scenario_is_run_again(tiny, tmp_path):
     other = load_spec(_spec(tmp_path, TINY.replace("0.02, 0.04", "0.02, 0.05")))
     samples = make_samples(other)
     assert samples[0].scenario_sha256 != samples[2].scenario_sha256
-    from analysis.sweep import _finished_result
-
-    assert _finished_result(out, samples[0]) is not None
-    assert _finished_result(out, samples[2]) is None  # k_c 0.05, not 0.04
+    assert finished_result(out, samples[0]) is not None
+    assert finished_result(out, samples[2]) is None  # k_c 0.05, not 0.04
 
 
 def test_monte_carlo_seeds_come_from_the_spec(tmp_path):

@@ -202,6 +202,17 @@ CASES = [
         "fixed_tag.X_WT.xyz[0]",
     ),
     (FixedTagConfig, "fixed_tag", dict(margin_px=-1.0), "fixed_tag.margin_px"),
+    # What the simulator can run (model/limits.py): the renderer's image and
+    # field of view, the camera's rate, the tag family, the winch's lag.
+    (IntrinsicsConfig, "k", dict(width=5000, cx=2500.0), "k.width"),
+    (IntrinsicsConfig, "k", dict(height=100000), "k.height"),
+    (IntrinsicsConfig, "k", dict(fx=1e6), "k.fx"),
+    (IntrinsicsConfig, "k", dict(fy=1.0), "k.fy"),
+    (CameraConfig, "camera", dict(period_s=1e-4), "camera.period_s"),
+    (CameraConfig, "camera", dict(tag_id=587), "camera.tag_id"),
+    (CameraConfig, "camera", dict(tag_id=1.0), "camera.tag_id"),
+    (FixedTagConfig, "fixed_tag", dict(tag_id=1000), "fixed_tag.tag_id"),
+    (WinchConfig, "w", dict(time_constant_s=1e-6), "w.time_constant_s"),
 ]
 
 
@@ -245,6 +256,9 @@ def test_a_bad_field_is_named(make, where, change, field):
         (dict(accuracy=0.0), "simulator.accuracy"),
         (dict(max_step_size=NAN), "simulator.max_step_size"),
         (dict(target_realtime_rate=-1.0), "simulator.target_realtime_rate"),
+        (dict(max_step_size=1e-9), "simulator.max_step_size"),
+        (dict(accuracy=1e-14), "simulator.accuracy"),
+        (dict(accuracy=2.0), "simulator.accuracy"),
     ],
 )
 def test_the_simulator_config(change, field):
@@ -312,6 +326,18 @@ def test_every_config_validates_itself():
         (lambda s: s.__setattr__("pretension", "max"), "pretension"),
         (lambda s: s.__setattr__("seed", -1), "seed"),
         (lambda s: s.__setattr__("log_rate_hz", 0.0), "log_rate_hz"),
+        (lambda s: s.__setattr__("log_rate_hz", 1e9), "log_rate_hz"),
+        (lambda s: s.__setattr__("control_rate_hz", 1e6), "control_rate_hz"),
+        (lambda s: s.__setattr__("settle_s", 1e9), "settle_s"),
+        (lambda s: s.__setattr__("duration_s", 1e9), "duration_s"),
+        (lambda s: s.__setattr__("experiment", "../E4"), "experiment"),
+        (lambda s: s.__setattr__("experiment", "runs/E4"), "experiment"),
+        (lambda s: s.__setattr__("experiment", ""), "experiment"),
+        (
+            lambda s: s.simulator.__setattr__("max_step_size", 1e-9),
+            "simulator.max_step_size",
+        ),
+        (lambda s: s.camera.__setattr__("tag_id", 1000), "camera.tag_id"),
         # Across fields: the latency against the periods, τ_t against the
         # robot's maximum tension, the slack cables against its cables.
         (lambda s: s.__setattr__("latency_s", 0.05), "latency_s"),
@@ -338,6 +364,9 @@ def test_scenario_validate_reaches_every_field(change, field):
         (lambda s: s.__setattr__("chunk_rows", 0), "chunk_rows"),
         (lambda s: s.__setattr__("tension_limit_N", 0.0), "tension_limit_N"),
         (lambda s: s.__setattr__("stability_check_period_s", 0.0), "stability_check"),
+        (lambda s: s.__setattr__("stability_check_period_s", 1e-6), "stability_check"),
+        (lambda s: s.__setattr__("chunk_rows", 10**12), "chunk_rows"),
+        (lambda s: s.__setattr__("experiment", "a\\b"), "experiment"),
         (
             lambda s: s.__setattr__("initial_estimate_error_m", [0, 0]),
             "initial_estimate",
