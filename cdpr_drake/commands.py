@@ -5,7 +5,13 @@ import math
 import sys
 from pathlib import Path
 
+import matplotlib
+
 from cdpr_drake.common.errors import ConfigError
+
+# The commands write their figures to files, with no window whatever the
+# display; the library picks no backend, so a notebook keeps its own.
+matplotlib.use("Agg")
 
 
 def add_all(sub) -> None:
@@ -190,6 +196,14 @@ def add_all(sub) -> None:
     p.add_argument("run_dir", help="the run directory")
     p.add_argument("--json", action="store_true", help="print it as JSON")
     p.set_defaults(func=show)
+
+    p = sub.add_parser(
+        "check-physics",
+        help="check a run's physics: balance at rest, no pushing, no energy made",
+    )
+    p.add_argument("run_dir", help="the run directory")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=check_physics)
 
     p = sub.add_parser("bench", help="measure the speed figures against their targets")
     p.add_argument("--json", default=None, help="also write the figures here")
@@ -458,6 +472,20 @@ def workspace(args) -> int:
     for f in plot_workspace(ws, Path(args.out), robot.p_WA, path):
         print(f"figure: {f}")
     return 0
+
+
+def check_physics(args) -> int:
+    """Exit 0 when every check passes, 1 when one fails."""
+    from cdpr_drake.simulation.check_physics import check_physics as check
+
+    report = check(args.run_dir)
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=1))
+    else:
+        print(f"check-physics: {report.run_dir}")
+        for line in report.lines():
+            print(f"  {line}")
+    return 0 if report.passed else 1
 
 
 def import_caspr(args) -> int:

@@ -866,20 +866,23 @@ plant_real(const double *P, Py_ssize_t m, const double *x, const double *l,
             const double H = span.H, V_B = span.V + w * span.L;
             tau = sqrt(H * H + V_B * V_B);
             tau_w = sqrt(H * H + span.V * span.V);
-            double ghx = 0.0, ghy = 0.0;
+            gx = 0.0, gy = 0.0;
             if (h > 0.0) {
-                ghx = -H * dx / h;
-                ghy = -H * dy / h;
+                gx = -H * dx / h;
+                gy = -H * dy / h;
             }
-            double kd = 1.0;
+            gz = -V_B;
             if (taut) {
-                const double damped = tau + c * d_dot;
-                kd = damped > 0.0 ? damped / tau : 0.0;
-                const double tw = tau_w + c * d_dot;
+                /* Damping along the chord, never making the cable push. */
+                double damp = c * d_dot;
+                if (tau + damp < 0.0) {
+                    damp = -tau;
+                }
+                gx = gx - damp * ux, gy = gy - damp * uy, gz = gz - damp * uz;
+                const double tw = tau_w + damp;
                 tau_w = 0.0 > tw ? 0.0 : tw; /* Python's max(tw, 0.0) */
-                tau = tau * kd;
+                tau = tau + damp;
             }
-            gx = kd * ghx, gy = kd * ghy, gz = -kd * V_B;
         }
         if (tension) {
             tension[i] = tau;

@@ -30,8 +30,9 @@ catenary from C_i to B_i (model/catenary.py, Irvine): its end forces solve
 Irvine's two equations by Newton's method, warm-started from the cable's
 last solution, and it pulls B_i with −(H ê + V_B ẑ), ê the horizontal unit
 from C_i towards B_i, at the tension τ_B = √(H² + V_B²) (at C, the winch's
-end: √(H² + V_C²)). Damping adds c_i ḋ_i to both, along the end tangent,
-while D_i > l_true, never making the cable push. A heavy cable pulls with its
+end: √(H² + V_C²)). While D_i > l_true, damping adds −c_i ḋ_i u_CB (along
+the chord, where ḋ_i is measured, so that it only takes energy away) and
+c_i ḋ_i to both tensions, never making the cable push. A heavy cable pulls with its
 own weight even when its chord is shorter than l_true: slack is a tension
 at B_i below a threshold, not zero. The catenary's plane is vertical: a
 plant with heavy cables takes gravity along −z. The pulley's exit point is
@@ -264,8 +265,7 @@ class CablePlant(LeafSystem):
                 "winch calibration; as_built=False cannot simulate them"
             )
         self._real_plant = None
-        if not self.real:
-            return
+        # Built on every plant, for cable_forces and energy (real or not).
         g = _weight_per_mass(robot, self.gravity_W)
         self._real_cables = [
             (*f, *b, ea, c, r, *e, mu * g, scale, offset)
@@ -286,7 +286,8 @@ class CablePlant(LeafSystem):
         self._warm = array.array("d", [math.nan] * (2 * self._m))
         self._real_params = array.array("d", pack_real_robot(robot, self.gravity_W))
         self._tension_winch = np.zeros(self._m)
-        if core is not None and getattr(core, "REAL_VERSION", None) == REAL_VERSION:
+        real_core = getattr(core, "REAL_VERSION", None) == REAL_VERSION
+        if self.real and real_core:
             self._real_plant = core.plant_real
 
     # --- setting and reading the state -------------------------------------
@@ -312,6 +313,19 @@ class CablePlant(LeafSystem):
             tension,
         )
         return tension.tolist()
+
+    def derivatives(self, x, l) -> np.ndarray:
+        """The state derivative (13) at state x and the winches' lengths l,
+        by the law and the core the plant simulates with."""
+        x = np.ascontiguousarray(x, dtype=float)
+        l = np.ascontiguousarray(l, dtype=float)
+        if self.real:
+            return np.array(self._real_derivatives(x, l))
+        if self._core_plant is not None:
+            xdot = np.empty(NUM_STATES)
+            self._core_plant(self._params, x, l, xdot, None)
+            return xdot
+        return np.array(self._dynamics(x.tolist(), l.tolist()))
 
     def _dynamics(self, x, l, want_derivatives=True):
         """The reference derivative (list of 13) of state x at lengths l, or
@@ -569,15 +583,17 @@ class CablePlant(LeafSystem):
                 H, V_B = span.H, span.V_C + w * span.L
                 tau = math.sqrt(H * H + V_B * V_B)
                 tau_w = math.sqrt(H * H + span.V_C * span.V_C)
-                ghx, ghy = (-H * dx / h, -H * dy / h) if h > 0.0 else (0.0, 0.0)
-                # Damping along the end tangent, never making the cable push.
-                k = 1.0
+                gx, gy = (-H * dx / h, -H * dy / h) if h > 0.0 else (0.0, 0.0)
+                gz = -V_B
                 if taut:
-                    damped = tau + c * d_dot
-                    k = damped / tau if damped > 0.0 else 0.0
-                    tau_w = max(tau_w + c * d_dot, 0.0)
-                    tau = tau * k
-                gx, gy, gz = k * ghx, k * ghy, -k * V_B
+                    # Damping along the chord, where ḋ is measured (so it
+                    # only takes energy), never making the cable push.
+                    damp = c * d_dot
+                    if tau + damp < 0.0:
+                        damp = -tau
+                    gx, gy, gz = gx - damp * ux, gy - damp * uy, gz - damp * uz
+                    tau_w = max(tau_w + damp, 0.0)
+                    tau = tau + damp
             tensions.append(tau)
             winch.append(tau_w)
             if want_derivatives is None:
