@@ -791,24 +791,35 @@ def write_figures(r: Runs, out_dir) -> list[Path]:
         keys = [k for k in r.metrics if k.startswith(study + "/")]
         if not keys:
             continue
-        fig, axes = plt.subplots(1, 2, figsize=(8, 3.2))
-        for k in keys:
-            if "slack8" in k or "long" in k:
-                continue
+        shown = [k for k in keys if "slack8" not in k and "long" not in k]
+        fig, axes = plt.subplots(
+            1, len(shown) + 1, figsize=(2.6 * (len(shown) + 1), 3.0), squeeze=False
+        )
+        axes = axes[0]
+        for ax, k in zip(axes[:-1], shown, strict=True):
             t = np.asarray(r.signals[k]["t"])
             tau = r.tension(k)
-            for c in cables:
-                axes[0].plot(t, tau[:, c - 1], lw=0.8, label=f"{k.split('/')[1]} C{c}")
-            axes[1].plot(
+            for c in range(tau.shape[1]):
+                bold = c + 1 in cables
+                ax.plot(
+                    t,
+                    tau[:, c],
+                    lw=1.0 if bold else 0.5,
+                    color=f"C{c}",
+                    alpha=1.0 if bold else 0.5,
+                    label=f"C{c + 1}",
+                )
+            ax.axhline(r.tau_t(k), color="k", ls=":", lw=0.8)
+            ax.set_title(k.split("/")[1], fontsize=8)
+            ax.set_xlabel("t [s]")
+            axes[-1].plot(
                 t, np.asarray(r.signals[k]["n_taut"]), lw=0.8, label=k.split("/")[1]
             )
-        axes[0].axhline(r.tau_t(keys[0]), color="k", ls=":", lw=0.8)
-        axes[0].set_xlabel("t [s]")
-        axes[0].set_ylabel("measured tension [N]")
-        axes[1].set_xlabel("t [s]")
-        axes[1].set_ylabel("taut cables")
-        axes[0].legend(fontsize=5)
-        axes[1].legend(fontsize=6)
+        axes[0].set_ylabel("measured tension [N] (τ_t dotted)")
+        axes[0].legend(fontsize=5, ncol=2)
+        axes[-1].set_xlabel("t [s]")
+        axes[-1].set_ylabel("taut cables")
+        axes[-1].legend(fontsize=6)
         fig.suptitle(title, fontsize=9)
         paths.append(_save(fig, out_dir / f"future_work_{study}.png"))
     return paths
@@ -999,7 +1010,11 @@ def report_text(r: Runs, rows: list[dict], settings: str, figures: list[Path]) -
         changed = [x for x in mine if x["changed"]]
         lines.append("")
         for x in changed:
-            lines.append(f"- Threshold changed after a result: {x['changed']}")
+            lines.append(
+                f"- Not fixed in advance: «{x['question']}» was {x['changed']}."
+            )
+        if changed:
+            lines.append("")
         for p in figures:
             if p.stem.endswith(study):
                 lines += [f"![{study}](figures/{p.name})", ""]
