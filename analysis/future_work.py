@@ -132,6 +132,12 @@ def run_plan(quick: bool = False) -> dict:
         "cogiro_E4",
         COGIRO_SAG + ("slack_m=0.04", "duration_s=30") + _mode("tca"),
     )
+    # The TDA's gain doubled, still under the monotone bound l / (EA T) of
+    # every cube cable: a sensitivity run, not a tuning (its finding says so).
+    cube["slack4_tda_k2x"] = (
+        "cube_E4",
+        CUBE_PRETENSION + ("slack_m=0.04", "tda.k=0.003") + _mode("tda"),
+    )
     plan = {"acrobot": acrobot, "cube": cube, "cogiro": cogiro}
     if quick:
         keep = {
@@ -531,6 +537,28 @@ def _cube_findings() -> list:
                 "to other cables than C1/C2",
             )
         )
+        if slack == 4:
+            k = "cube/slack4_tda_k2x"
+            rows.append(
+                _finding(
+                    "cube",
+                    "4 cm, VS + TDA with k doubled (0.003 m/(N s), under the "
+                    "bound l/(EA T) of every cable): does the run end at the goal "
+                    "with every cable taut?",
+                    "status ok, converged to s*, all 8 cables ≥ τ_t at the end",
+                    (k,),
+                    lambda r, k=k: (
+                        f"{r.m(k, 'status')}"
+                        + (f" ({r.m(k, 'failure')})" if r.m(k, "failure") else "")
+                        + f", {r.taut_at_end(k)} taut at the end"
+                    ),
+                    lambda r, k=k: (
+                        r.ended_ok(k) and r.m(k, "converged") and r.taut_at_end(k) == 8
+                    ),
+                    changed="added after the TDA run failed, to see whether its "
+                    "gain is the reason",
+                )
+            )
         k_tca, k_none = f"cube/slack{slack}_tca", f"cube/slack{slack}_none"
         rows.append(
             _finding(
@@ -554,6 +582,43 @@ def _size(r: Runs, key: str) -> float:
     """The diagonal of the robot's exit-point box, m."""
     p_WA = np.asarray(r.meta[key]["robot"]["exit_points_W"], dtype=float)
     return float(np.linalg.norm(p_WA.max(axis=0) - p_WA.min(axis=0)))
+
+
+def _tda_story(r: Runs, key: str) -> str:
+    """The numbers of the TDA correction's loss of a cable: the first cable
+    that falls below τ_t after 0.5 s while the TDA asks for more, its VS
+    and correction rates there, and the platform's angular speed after."""
+    s = r.signals[key]
+    t = np.asarray(s["t"], dtype=float)
+    tau, tau_d = r.tension(key), np.asarray(s["tension_desired"], dtype=float)
+    k_tda = float(r.meta[key]["scenario"]["tda"]["k"])
+    low = (tau < r.tau_t(key)) & (tau_d >= r.tau_t(key)) & (t[:, None] > 0.5)
+    hits = np.argwhere(low)
+    if not len(hits):
+        return "No cable the TDA asks tension of falls below τ_t after 0.5 s."
+    n, c = hits[0]
+    vs = 1e3 * float(s["cable_velocity_vs"][n, c])
+    corr = 1e3 * float(s["cable_velocity_tca"][n, c])
+    w = np.linalg.norm(np.asarray(s["w_WP"], dtype=float), axis=1)
+    later = slice(n, min(len(t), n + 10))
+    text = (
+        f"At t = {t[n]:.2f} s C{c + 1} falls below τ_t while the TDA asks "
+        f"{tau_d[n, c]:.0f} N of it: the VS pays it out at {vs:.0f} mm/s and "
+        f"the correction, at most k τ_d = {1e3 * k_tda * tau_d[n, c]:.0f} mm/s "
+        f"(k = {k_tda:g} m/(N s)), takes in {-corr:.0f} mm/s; the platform's "
+        f"angular speed then goes from {w[n]:.1f} to {w[later].max():.1f} rad/s "
+        "within 0.4 s (the crossed cube unwinds once its pretension is lost)"
+    )
+    k2 = "cube/slack4_tda_k2x"
+    if k2 in r.metrics:
+        text += (
+            f". With k doubled ({r.meta[k2]['scenario']['tda']['k']:g}, still "
+            "under the bound l/(EA T) of every cable) the run ends "
+            f"{r.m(k2, 'status')}"
+            + (f" ({r.m(k2, 'failure')})" if r.m(k2, "failure") else "")
+            + ": the gain alone does not make the correction stable as wired"
+        )
+    return text + "."
 
 
 def _cogiro_findings() -> list:
@@ -925,7 +990,8 @@ def discussion(r: Runs) -> list[str]:
                 if r.m("cube/slack4_tda", "failure")
                 else ""
             )
-            + "; this study does not settle why."
+            + ". "
+            + _tda_story(r, "cube/slack4_tda")
         )
     keys = [
         "cogiro/sag_slack4_none",
