@@ -14,6 +14,8 @@
 - the peer: the same plant in MuJoCo (spatial tendons with a spring dead band
   `springlength="0 L"`, rest lengths, stiffness EA/L and taut-only damping
   set before every step from the same length profile), same fixed step;
+- the robot as built: the plant's derivative with swivel pulleys and with
+  heavy sagging cables against the straight-cable plant (`as_built_cost`);
 - the cost of the Meshcat recording (visualizer.measure_recording_cost).
 
 The machine is shared: the load average is recorded with the figures, and
@@ -156,6 +158,10 @@ TARGETS = {
     "closed_loop_peer_error_mm": ("<=", 2.0),
     # The camera: rendering plus detection and PnP of one frame.
     "camera_frame_ms": ("<=", 15.0),
+    # The robot as built: the plant's derivative with swivel pulleys, and with
+    # heavy cables, against the straight-cable plant's, in the same Simulator.
+    "as_built_pulleys_ratio": ("<=", 1.3),
+    "as_built_sag_ratio": ("<=", 2.0),
 }
 
 
@@ -394,6 +400,55 @@ def floor(repeat: int = 3) -> dict:
         "winches_io_only_in_simulator_us": io_winch_us,
         "winches_io_only_direct_us": io_winch_direct,
     }
+
+
+def as_built_cost(repeat: int = 3) -> dict:
+    """µs per derivative of the plant inside a Simulator (floor's: RK3 at a
+    fixed PEER_STEP_S) on ACROBOT swinging about the demo's start: the
+    straight-cable plant (the paper's law), the robot-as-built law on the
+    same robot (point pulleys, massless cables), with 15 mm swivel pulleys,
+    with 2.5 g/m cables (sagging catenaries, Newton warm-started) and with
+    both. The lengths hold the platform there (cables.lengths_for_tensions)
+    and it starts with a twist, so that every cable's span moves. The
+    variants are timed in turn, best of `repeat` each."""
+    from cdpr_drake.model.cables import lengths_for_tensions
+    from cdpr_drake.model.kinematics import static_tensions
+
+    robot = load_robot()
+    X_WP0 = initial_pose(robot)
+    V_WP_W = np.array([0.2, -0.1, 0.1, 0.05, 0.03, -0.02])
+    pulleys = dict(pulley_radius_m=[0.015], pulley_axis_W=[[0.0, 0.0, 1.0]])
+    sag = dict(cable_mass_per_length_kg_per_m=[0.0025])
+    variants = {
+        "straight": (robot, None),
+        "as_built_law": (robot, True),
+        "pulleys": (robot.with_changes(**pulleys), None),
+        "sag": (robot.with_changes(**sag), None),
+        "pulleys_and_sag": (robot.with_changes(**pulleys, **sag), None),
+    }
+    tau = static_tensions(robot, X_WP0, tau_min=1.0)
+
+    def setup_for(plant, built):
+        lengths = lengths_for_tensions(built, X_WP0, tau)
+
+        def setup(context):
+            plant.set_state(context, X_WP0, V_WP_W)
+            plant.cable_length_input.FixValue(context, lengths)
+
+        return setup
+
+    best = dict.fromkeys(variants, math.inf)
+    for _ in range(repeat):
+        for name, (built, as_built) in variants.items():
+            plant = CablePlant(built, as_built=as_built)
+            us = _in_simulator_us(plant, setup_for(plant, built))
+            best[name] = min(best[name], us)
+    out = {f"{name}_us": us for name, us in best.items()}
+    out["core"] = CablePlant(variants["sag"][0]).core
+    out["as_built_pulleys_ratio"] = best["pulleys"] / best["straight"]
+    out["as_built_sag_ratio"] = best["sag"] / best["straight"]
+    out["as_built_both_ratio"] = best["pulleys_and_sag"] / best["straight"]
+    return out
 
 
 def plant_alone(repeat: int = 3) -> dict:
@@ -1116,6 +1171,21 @@ def run_benchmarks(repeat: int = 3, quick: bool = False, stream=print) -> dict:
         f"{f['winches_io_only_in_simulator_us']:.2f} us (direct: "
         f"{f['winches_direct_us']:.1f}, {f['python_winches_direct_us']:.1f}, "
         f"{f['winches_io_only_direct_us']:.2f} us)"
+    )
+    r["as_built"] = ab = as_built_cost(repeat)
+    r["as_built_pulleys_ratio"] = ab["as_built_pulleys_ratio"]
+    r["as_built_sag_ratio"] = ab["as_built_sag_ratio"]
+    stream(
+        f"robot as built, per derivative evaluation inside the same Simulator "
+        f"({ab['core']} core): straight cables {ab['straight_us']:.1f} us, the "
+        f"as-built law on them {ab['as_built_law_us']:.1f} us, 15 mm pulleys "
+        f"{ab['pulleys_us']:.1f} us (ratio {ab['as_built_pulleys_ratio']:.2f}: "
+        + verdict("as_built_pulleys_ratio", ab["as_built_pulleys_ratio"])
+        + f"), 2.5 g/m sagging cables {ab['sag_us']:.1f} us (ratio "
+        f"{ab['as_built_sag_ratio']:.2f}: "
+        + verdict("as_built_sag_ratio", ab["as_built_sag_ratio"])
+        + f"), both {ab['pulleys_and_sag_us']:.1f} us (ratio "
+        f"{ab['as_built_both_ratio']:.2f})"
     )
     r["mujoco"] = mj = mujoco_peer(repeat)
     r["mujoco_ratio"] = mj.get("mujoco_ratio")

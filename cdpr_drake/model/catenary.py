@@ -18,13 +18,13 @@ pulls C with (H, V_C) and B with −(H, V_B): for a cable hanging from C,
 V_C < 0 and the platform is pulled up by −V_B.
 
 Given the span (h, v) of B from C and L, `solve_span` finds (H, V_C) by
-Newton's method on these two equations, in (ln H, V_C / H) so that H
-stays positive however slack the cable, with Levenberg–Marquardt's damping where a
-Newton step would not lower the residual, warm-started from a previous solution
-and cold-started from Peyrot and Goulois's estimate (J. Struct. Div. ASCE
-105, 1979). The terms are evaluated in forms that do not cancel as w → 0
-(`span_end`), where the catenary becomes today's straight elastic cable,
-and take EA = ∞ (the inextensible catenary).
+Newton's method on these two equations (in (ln H, V_C) for a cable heavier
+than its tension, so that H stays positive however slack it is; a nested
+pair of bracketed 1-D solves where Newton's steps stall), warm-started from
+a previous solution and cold-started from Peyrot and Goulois's estimate
+(J. Struct. Div. ASCE 105, 1979). The terms are evaluated in forms that
+do not cancel as w → 0 (`span_end`), where the catenary becomes today's
+straight elastic cable, and take EA = ∞ (the inextensible catenary).
 
 The limits, which the tests check:
 - w → 0: the straight elastic cable, T = EA (d − L) / L along the chord.
@@ -169,17 +169,28 @@ def solve_span(
             return Span(H, V, _span_length(l, arc, _norm(H, V), EA)[0], iteration)
         if iteration == FAST_ITERATIONS:
             break
-        # In (ln H, V_C): J's first column times H.
-        a, b, c, d = J[0] * H, J[1], J[2] * H, J[3]
+        # A cable lighter than its tension: in (H, V_C), where scaling the
+        # end forces at a fixed angle (its stiff direction) is a straight
+        # line. A heavier one: in (ln H, V_C) (J's first column times H),
+        # so that H stays positive through decades of sag.
+        linear = w * l < _norm(H, V)
+        a, b, c, d = (
+            (J[0], J[1], J[2], J[3]) if linear else (J[0] * H, J[1], J[2] * H, J[3])
+        )
         det = a * d - b * c
         if det <= 0.0 or not math.isfinite(det):
             break
-        d_eta = -(d * residual[0] - b * residual[1]) / det
+        d_H = -(d * residual[0] - b * residual[1]) / det
         d_V = -(a * residual[1] - c * residual[0]) / det
-        d_eta = max(-8.0, min(8.0, d_eta))
+        if not linear:
+            d_H = max(-8.0, min(8.0, d_H))
         t = 1.0
         for _ in range(FAST_HALVINGS):
-            H_new, V_new = H * math.exp(t * d_eta), V + t * d_V
+            H_new = H + t * d_H if linear else H * math.exp(t * d_H)
+            V_new = V + t * d_V
+            if not H_new > 0.0:
+                t *= 0.5
+                continue
             r_new, J_new = _residual(H_new, V_new, h, v, l, EA, w, arc, True)
             n_new = _norm(*r_new)
             if n_new < norm or n_new <= tol:

@@ -18,6 +18,10 @@ and d = |B − M| > r,
     β = π − arccos(r / d) − atan2(b_e, b_u),
     C = M + r (−cos β u + sin β e),
 
+(computed without trigonometry as C − M = ρ [ρ (b_u, b_e) + √(1 − ρ²)
+(−b_e, b_u)], ρ = r/d, and β = π − atan2 of C − M, taken in
+(−π/2, 3π/2]),
+
 and the path the winch pays out from F is r β + |B − C|, |B − C| =
 √(d² − r²). Moving B changes that path by u_CB · δB to first order (the
 arc and the free span trade length at the tangent point), so a straight
@@ -37,6 +41,9 @@ whose cables enter their pulleys from outside the workspace does not reach.
 import math
 
 import numpy as np
+
+# β above this is the branch of β < 0, taken there (3π/2).
+WRAP_LIMIT = 1.5 * math.pi
 
 
 def normal_to(e) -> tuple[float, float, float]:
@@ -81,14 +88,20 @@ def pulley_exit(F, e, r: float, B) -> tuple[float, float, float, float]:
     b_u = n - r  # B − M along u and e, M = F + r u
     b_e = ge
     d = math.sqrt(b_u * b_u + b_e * b_e)
-    ratio = r / d if d > r else 1.0
-    beta = math.pi - math.acos(ratio) - math.atan2(b_e, b_u)
-    cb, sb = math.cos(beta), math.sin(beta)
-    cu, ce = r * (1.0 - cb), r * sb  # C − F along u and e
+    rho = r / d if d > r else 1.0
+    # The tangent point: B − M turned by acos ρ and scaled by ρ (no
+    # trigonometry but the wrap's one atan2).
+    s = math.sqrt(1.0 - rho * rho)
+    c_u = rho * (rho * b_u - s * b_e)  # C − M along u and e
+    c_e = rho * (rho * b_e + s * b_u)
+    beta = math.pi - math.atan2(c_e, c_u)
+    if beta > WRAP_LIMIT:  # the branch of β < 0 (the module's docstring)
+        beta -= 2.0 * math.pi
+    cu = c_u + r  # C − F along u
     return (
-        fx + cu * ux + ce * ex,
-        fy + cu * uy + ce * ey,
-        fz + cu * uz + ce * ez,
+        fx + cu * ux + c_e * ex,
+        fy + cu * uy + c_e * ey,
+        fz + cu * uz + c_e * ez,
         beta,
     )
 

@@ -371,6 +371,8 @@ core_winches(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 #define FAST_HALVINGS 12
 #define MAX_ITERATIONS 60
 #define VERTICAL_SPAN_M 1e-12
+/* pulleys.py's WRAP_LIMIT, 3π/2 */
+#define WRAP_LIMIT (1.5 * M_PI)
 
 static void
 normal_to(const double *e, double *n)
@@ -422,13 +424,18 @@ pulley_exit(const double *F, const double *e, double r, double Bx, double By,
     }
     const double b_u = n - r, b_e = ge;
     const double d = sqrt(b_u * b_u + b_e * b_e);
-    const double ratio = d > r ? r / d : 1.0;
-    const double beta = M_PI - acos(ratio) - atan2(b_e, b_u);
-    const double cb = cos(beta), sb = sin(beta);
-    const double cu = r * (1.0 - cb), ce = r * sb;
-    out[0] = fx + cu * u[0] + ce * ex;
-    out[1] = fy + cu * u[1] + ce * ey;
-    out[2] = fz + cu * u[2] + ce * ez;
+    const double rho = d > r ? r / d : 1.0;
+    const double s = sqrt(1.0 - rho * rho);
+    const double c_u = rho * (rho * b_u - s * b_e);
+    const double c_e = rho * (rho * b_e + s * b_u);
+    double beta = M_PI - atan2(c_e, c_u);
+    if (beta > WRAP_LIMIT) {
+        beta -= 2.0 * M_PI;
+    }
+    const double cu = c_u + r;
+    out[0] = fx + cu * u[0] + c_e * ex;
+    out[1] = fy + cu * u[1] + c_e * ey;
+    out[2] = fz + cu * u[2] + c_e * ez;
     return beta;
 }
 
@@ -754,21 +761,30 @@ solve_span(const span_problem *p, double gH, double gV)
         if (iteration == FAST_ITERATIONS) {
             break;
         }
-        const double a = J[0] * H, b = J[1], c = J[2] * H, d = J[3];
+        /* Light cables in (H, V_C), heavy ones in (ln H, V_C). */
+        const int linear = p->w * l < norm2(H, V);
+        const double a = linear ? J[0] : J[0] * H, b = J[1];
+        const double c = linear ? J[2] : J[2] * H, d = J[3];
         const double det = a * d - b * c;
         if (det <= 0.0 || !isfinite(det)) {
             break;
         }
-        double d_eta = -(d * res[0] - b * res[1]) / det;
+        double d_H = -(d * res[0] - b * res[1]) / det;
         const double d_V = -(a * res[1] - c * res[0]) / det;
-        /* Python's max(-8.0, min(8.0, d_eta)) */
-        d_eta = d_eta < 8.0 ? d_eta : 8.0;
-        d_eta = d_eta > -8.0 ? d_eta : -8.0;
+        if (!linear) {
+            /* Python's max(-8.0, min(8.0, d_H)) */
+            d_H = d_H < 8.0 ? d_H : 8.0;
+            d_H = d_H > -8.0 ? d_H : -8.0;
+        }
         double t = 1.0, H_new = H, V_new = V, r_new[2], J_new[4], n_new = nrm;
         int accepted = 0;
         for (int k = 0; k < FAST_HALVINGS; k++) {
-            H_new = H * exp(t * d_eta);
+            H_new = linear ? H + t * d_H : H * exp(t * d_H);
             V_new = V + t * d_V;
+            if (!(H_new > 0.0)) {
+                t *= 0.5;
+                continue;
+            }
             residual(H_new, V_new, p, r_new, J_new);
             n_new = norm2(r_new[0], r_new[1]);
             if (n_new < nrm || n_new <= tol) {
