@@ -10,6 +10,10 @@ that is not the schema's own or repeat a key; files are read by
 `safe_load.read_text` (regular files only, a size limit). `load_yaml_file`
 is the one way the program loads a YAML file.
 
+A number written as YAML 1.2 writes it, `2.0e5` or `2e5`, is a number
+wherever the schema expects a float (`plain_floats`): YAML 1.1, which
+PyYAML and so Drake's loader follow, would read it as a string.
+
 Loading checks the form of a document: YAML syntax, known keys, the type of
 each value, and that no number is .nan or .inf (no field of any schema takes
 them; refused here so that the message carries the YAML path). What the values
@@ -21,10 +25,12 @@ config: that is where a bound belongs.
 import dataclasses
 import math
 import os
+import re
 import types
 import typing
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
 from cdpr_drake.common.errors import ConfigError, is_real
@@ -53,6 +59,7 @@ def load_yaml(schema, text: str, where: str, defaults=None, source=None):
 
 def _load_yaml(schema, text: str, where: str, defaults):
     check_yaml(text, where, schema_tags(schema))
+    text = plain_floats(schema, text)
     try:
         # Drake's yaml_load takes an empty `data` for no data at all.
         raw = yaml_load(data=text) if text.strip() else None
@@ -73,6 +80,116 @@ def _load_yaml(schema, text: str, where: str, defaults):
 
 def _one_line(e: Exception) -> str:
     return " ".join(str(e).split())
+
+
+# A number as YAML 1.2 writes it (`2e5`, `2.0e5`, `-1E-3`, `.5`): PyYAML, and
+# so Drake's loader, follows YAML 1.1, which reads an exponent without a dot
+# in the mantissa or a sign as a string.
+_YAML12_FLOAT = re.compile(r"[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?")
+
+
+def _yaml11_float(value: float) -> str:
+    """`value` as YAML 1.1 reads the same float: repr, with a dot in the
+    mantissa ("1e-05" → "1.0e-05"), .inf for an overflow."""
+    if math.isinf(value):
+        return ".inf" if value > 0 else "-.inf"
+    mantissa, e, exponent = repr(value).partition("e")
+    if e and "." not in mantissa:
+        mantissa += ".0"
+    return mantissa + e + exponent
+
+
+def _expects_float(schema) -> bool:
+    if schema is float or schema is np.ndarray:
+        return True
+    origin = typing.get_origin(schema)
+    return origin in (typing.Union, types.UnionType) and float in typing.get_args(
+        schema
+    )
+
+
+def _member_for(schema, node):
+    """The schema a YAML node is read with: a union's member by the node's
+    tag (!Gaussian), else by its kind (Drake reads an untagged mapping or
+    list as the union's first member of that kind)."""
+    origin = typing.get_origin(schema)
+    if origin not in (typing.Union, types.UnionType):
+        return schema
+    args = [a for a in typing.get_args(schema) if a is not type(None)]
+    tag = node.tag or ""
+    for arg in args:
+        if isinstance(arg, type) and tag == f"!{arg.__name__}":
+            return arg
+    if isinstance(node, yaml.ScalarNode):
+        return float if float in args else schema
+    return args[0] if args else schema
+
+
+def _fields(schema) -> dict | None:
+    if dataclasses.is_dataclass(schema):
+        return typing.get_type_hints(schema)
+    drake_fields = getattr(schema, "__fields__", None)
+    if isinstance(schema, type) and drake_fields is not None:
+        return {f.name: f.type for f in drake_fields}
+    return None
+
+
+def _float_scalars(schema, node, found: dict) -> None:
+    """Adds to `found` (start index → (end index, text)) each plain scalar
+    under `node` that YAML 1.1 reads as a string where `schema` expects a
+    number and that YAML 1.2 reads as one."""
+    schema = _member_for(schema, node)
+    if isinstance(node, yaml.ScalarNode):
+        if (
+            _expects_float(schema)
+            and node.style is None
+            and node.tag == "tag:yaml.org,2002:str"
+            and _YAML12_FLOAT.fullmatch(node.value)
+        ):
+            # The scalar's own characters end its node (an anchor may lead).
+            end = node.end_mark.index
+            found[end - len(node.value)] = (end, _yaml11_float(float(node.value)))
+        return
+    origin, args = typing.get_origin(schema), typing.get_args(schema)
+    if isinstance(node, yaml.SequenceNode):
+        item = np.ndarray if schema is np.ndarray else (args[0] if args else None)
+        if origin is list or schema is np.ndarray:
+            for child in node.value:
+                _float_scalars(item, child, found)
+        return
+    if not isinstance(node, yaml.MappingNode):
+        return
+    fields = _fields(schema)
+    for key, value in node.value:
+        if key.tag == "tag:yaml.org,2002:merge":
+            merged = value.value if isinstance(value, yaml.SequenceNode) else [value]
+            for mapping in merged:
+                _float_scalars(schema, mapping, found)
+        elif fields is not None and key.value in fields:
+            _float_scalars(fields[key.value], value, found)
+        elif origin is dict and args:
+            _float_scalars(args[1], value, found)
+
+
+def plain_floats(schema, text: str) -> str:
+    """`text` with each number that YAML 1.1 reads as a string (`2.0e5`,
+    `2e5`) written as one it reads as a number, wherever `schema` expects a
+    float; a quoted value stays a string. Call after check_yaml (it composes
+    the document, which check_yaml has bounded)."""
+    try:
+        # The pure-Python composer: its marks index the characters of `text`.
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return text  # yaml_load says what is wrong
+    if root is None:
+        return text
+    found = {}
+    _float_scalars(schema, root, found)
+    for start in sorted(found, reverse=True):
+        end, number = found[start]
+        if _YAML12_FLOAT.fullmatch(text[start:end]):
+            text = text[:start] + number + text[end:]
+    return text
 
 
 def _describe(schema) -> str:
