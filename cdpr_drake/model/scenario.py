@@ -48,6 +48,7 @@ from cdpr_drake.model.kinematics import (
     static_tensions,
     unstretched_lengths,
 )
+from cdpr_drake.model.lens import CameraLens
 from cdpr_drake.model.pose import DerivedPose, pose_config
 from cdpr_drake.model.robot import Robot, RobotConfig, load_robot
 from cdpr_drake.model.tda import tension_distribution
@@ -767,7 +768,7 @@ class Models:
     true_X_PC: RigidTransform
     samples: dict
     # The true camera's lens and jitter (None: the nominal pinhole).
-    true_camera_lens: "CameraLens | None" = None
+    true_camera_lens: CameraLens | None = None
 
     def to_meta(self) -> dict:
         """The meta.json fields of both models: the robots, and the camera
@@ -879,19 +880,6 @@ def make_models(scenario: Scenario) -> Models:
             camera_distortion=lens.distortion,
         )
     return Models(nominal, true, X_PC, true_X_PC, samples, lens)
-
-
-@dataclasses.dataclass(frozen=True)
-class CameraLens:
-    """How the true camera differs from its nominal pinhole: fx and fy
-    scaled by focal_scale, the principal point moved by principal_point_px,
-    Brown–Conrady distortion [k1, k2, p1, p2] of the normalised coordinates,
-    and each frame older by a delay uniform in [0, latency_jitter_s]."""
-
-    focal_scale: np.ndarray
-    principal_point_px: np.ndarray
-    distortion: np.ndarray
-    latency_jitter_s: float = 0.0
 
 
 def _draw_lens(e: ModelErrorConfig, draw) -> CameraLens | None:

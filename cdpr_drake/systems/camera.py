@@ -27,6 +27,7 @@ import subprocess
 import warnings
 
 import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
     ClippingRange,
@@ -45,12 +46,13 @@ from pydrake.geometry import (
     Rgba,
     SceneGraph,
 )
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.primitives import ZeroOrderHold
 from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
 from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.camera import CameraConfig, IntrinsicsConfig
+from cdpr_drake.model.lens import distort
 from cdpr_drake.model.tag import tag_corners_T, tag_mesh_path
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
@@ -78,9 +80,18 @@ class GeometricCamera(DiscreteLeafSystem):
     for each corner (X, Y, Z) in C, plus N(0, σ²) noise per coordinate drawn
     from a generator seeded by (seed, k), so a run is reproducible. When the
     tag is not visible the corners of the last visible frame are held.
+
+    The camera as built (`lens`, a model.lens.CameraLens; None: the ideal
+    pinhole above, operation for operation): its own intrinsics and
+    Brown–Conrady distortion (model/lens.py) between the corners'
+    normalised coordinates and their pixels, and, with latency_jitter_s > 0,
+    each frame k older by δ_k, uniform in [0, latency_jitter_s] from a
+    generator seeded by (seed, k, 1): the pose the frame shows is X_WP
+    moved back along the platform's twist by δ_k. That needs one more input
+    port, V_WP_W (6): the true twist [ω; v] of P in W.
     """
 
-    def __init__(self, config: CameraConfig):
+    def __init__(self, config: CameraConfig, lens=None):
         super().__init__()
         config.validate()
         self._X_PC = config.X_PC_transform()
@@ -102,6 +113,13 @@ class GeometricCamera(DiscreteLeafSystem):
         self.X_WP_input = self.DeclareAbstractInputPort(
             "X_WP", AbstractValue.Make(RigidTransform())
         )
+        self._lens = lens
+        self.V_WP_W_input = None
+        if lens is not None:
+            self._fc = lens.intrinsics(self._K)
+            self._distortion = tuple(float(k) for k in lens.distortion)
+            if lens.latency_jitter_s > 0.0:
+                self.V_WP_W_input = self.DeclareVectorInputPort("V_WP_W", 6)
         # State: [corners (8), visible (1)].
         self._state = self.DeclareDiscreteState(9)
         self.corners_output = self.DeclareVectorOutputPort(
@@ -119,8 +137,26 @@ class GeometricCamera(DiscreteLeafSystem):
     def X_CT(self, X_WP: RigidTransform) -> RigidTransform:
         return (X_WP @ self._X_PC).inverse() @ self._X_WT
 
+    def _frame_pose(self, context) -> RigidTransform:
+        """The platform's pose the frame shows: X_WP, or with latency jitter
+        X_WP δ_k earlier along its twist."""
+        X_WP = self.X_WP_input.Eval(context)
+        if self.V_WP_W_input is None:
+            return X_WP
+        k = int(round(context.get_time() / self._period))
+        delay = np.random.default_rng([self._seed, k, 1]).uniform(
+            0.0, self._lens.latency_jitter_s
+        )
+        V = self.V_WP_W_input.Eval(context)
+        w, v = np.asarray(V[:3]), np.asarray(V[3:])
+        angle = float(np.linalg.norm(w)) * delay
+        R = X_WP.rotation()
+        if angle > 0.0:
+            R = RotationMatrix(AngleAxis(-angle, w / np.linalg.norm(w))) @ R
+        return RigidTransform(R, X_WP.translation() - delay * v)
+
     def _update(self, context, state):
-        X_CT = self.X_CT(self.X_WP_input.Eval(context))
+        X_CT = self.X_CT(self._frame_pose(context))
         x = state.get_mutable_discrete_state().get_mutable_vector(self._state)
         # tag_in_view and project_tag_corners in one pass, with one projection
         # (not two) and scalar arithmetic on the 4 corners: the same
@@ -138,7 +174,11 @@ class GeometricCamera(DiscreteLeafSystem):
             fx, fy, cx, cy = self._fc
             u_max, v_max = self._width - 0.5, self._height - 0.5
             for X, Y, Z in corners:
-                u, v = X / Z * fx + cx, Y / Z * fy + cy
+                if self._lens is None:
+                    u, v = X / Z * fx + cx, Y / Z * fy + cy
+                else:
+                    x_d, y_d = distort(X / Z, Y / Z, *self._distortion)
+                    u, v = x_d * fx + cx, y_d * fy + cy
                 if not (-0.5 <= u <= u_max and -0.5 <= v <= v_max):
                     visible = False
                     break

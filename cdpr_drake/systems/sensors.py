@@ -1,7 +1,11 @@
 """The tension sensors: true cable tensions in, measured tensions out.
 
 Paper Fig. 4, block "TensionSensors"; the sensors are near the anchors B_i,
-with the range, accuracy and repeatability of docs/design.md, section 4.
+with the range, accuracy and repeatability of docs/design.md, section 4. A
+robot may put them at the winch instead (robot.tension_sensor.location):
+the two ends differ on a heavy cable by its weight, and the sensors then
+read CablePlant's tension_sensed (its tension at B_i or at the winch, as the
+robot says) rather than its tension at B_i.
 """
 
 import numpy as np
@@ -11,10 +15,11 @@ from cdpr_drake.common.errors import (
     ConfigError,
     finite_number,
     non_negative_number,
+    one_of,
     positive_number,
     whole_number,
 )
-from cdpr_drake.model.robot import Robot
+from cdpr_drake.model.robot import SENSOR_LOCATIONS, Robot
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
 # spawn_key prefixes of the two random streams derived from the seed.
@@ -28,7 +33,8 @@ class TensionSensors(DiscreteLeafSystem):
     """m tension sensors, sampled periodically and held. Discrete.
 
     Input port:
-      tension_true (m): true cable tensions τ, N.
+      tension_true (m): the true cable tensions τ where the sensors are
+        (`location`: "anchor", near B_i, or "winch"), N.
     Output port:
       tension_measured (m): τ_m = clip(τ + b + n_k, min_N, max_N), N.
 
@@ -63,10 +69,12 @@ class TensionSensors(DiscreteLeafSystem):
         repeatability_N: float,
         seed: int = 0,
         ideal: bool = False,
+        location: str = "anchor",
     ):
         super().__init__()
         # The checks of sensors made without a robot (robot.tension_sensor
         # has its own).
+        self.location = one_of(location, SENSOR_LOCATIONS, "location")
         m = whole_number(num_cables, "num_cables", minimum=1)
         period = positive_number(period, "period")
         min_N = finite_number(min_N, "min_N")
@@ -119,6 +127,7 @@ class TensionSensors(DiscreteLeafSystem):
             s.repeatability_N,
             seed=seed,
             ideal=ideal,
+            location=s.location,
         )
 
     @property
