@@ -16,7 +16,9 @@
   set before every step from the same length profile), same fixed step;
 - the robot as built: the plant's derivative with swivel pulleys and with
   heavy sagging cables against the straight-cable plant (`as_built_cost`);
-- the cost of the Meshcat recording (visualizer.measure_recording_cost).
+- the cost of the Meshcat recording (visualizer.measure_recording_cost);
+- how soon SIGTERM stops `cdpr-drake run`, paced at a millionth of real time
+  and unpaced (`stop_latency`).
 
 The machine is shared: the load average is recorded with the figures, and
 each figure is the best of `repeat` runs.
@@ -24,6 +26,7 @@ each figure is the best of `repeat` runs.
 
 import contextlib
 import dataclasses
+import json
 import math
 import os
 import platform
@@ -162,6 +165,8 @@ TARGETS = {
     # heavy cables, against the straight-cable plant's, in the same Simulator.
     "as_built_pulleys_ratio": ("<=", 1.3),
     "as_built_sag_ratio": ("<=", 2.0),
+    # SIGTERM to a stopped run, its files written, whatever its pacing.
+    "stop_latency_s": ("<=", 1.0),
 }
 
 
@@ -252,6 +257,56 @@ def process_time(args: list[str], repeat: int = 1) -> float:
             subprocess.run(cmd, check=True, capture_output=True, cwd=tmp)
             best = min(best, time.perf_counter() - start)
     return best
+
+
+def stop_latency(repeat: int = 3) -> dict:
+    """Wall times (s, the worst of `repeat`) from SIGTERM, sent once the
+    first chunk is on disk, to the end of a `cdpr-drake run E4`: to its
+    meta.json saying "interrupted" (the run stopped, its files written:
+    `stop_latency_s`) and to the end of its process (`*_exit_s`, Python's
+    finalisation of pydrake included). Paced at a millionth of real time
+    (0.2 s simulated, which Drake's own pacing would sleep through for days,
+    deaf to signals) and unpaced (600 s)."""
+    import signal
+
+    def stopped(meta_path: Path) -> bool:
+        try:
+            return json.loads(meta_path.read_text())["status"] != "running"
+        except (OSError, ValueError, KeyError):
+            return False
+
+    cases = {
+        "paced": ["0.2", "--set", "simulator.target_realtime_rate=1.0e-6"],
+        "unpaced": ["600"],
+    }
+    worst = {}
+    for name, extra in cases.items():
+        for _ in range(repeat):
+            with tempfile.TemporaryDirectory() as tmp:
+                out = Path(tmp) / "E4"
+                args = ["run", "E4", "--no-record", "--duration", *extra]
+                p = subprocess.Popen(
+                    _cli() + args + ["--out", str(out)],
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                    cwd=tmp,
+                )
+                while not (out / "signals" / "chunk_00000.npz").exists():
+                    if p.poll() is not None:
+                        raise RuntimeError(f"stop latency: {name} run ended early")
+                    time.sleep(0.02)
+                start = time.perf_counter()
+                p.send_signal(signal.SIGTERM)
+                stop = None
+                while p.poll() is None:
+                    if stop is None and stopped(out / "meta.json"):
+                        stop = time.perf_counter() - start
+                    time.sleep(0.005)
+                end = time.perf_counter() - start
+                for key, value in ((f"{name}_s", stop or end), (f"{name}_exit_s", end)):
+                    worst[key] = max(worst.get(key, 0.0), value)
+    worst["stop_latency_s"] = max(worst["paced_s"], worst["unpaced_s"])
+    return worst
 
 
 def _in_simulator_us(system, context_setup, duration=2.0, step=PEER_STEP_S):
@@ -1251,6 +1306,15 @@ def run_benchmarks(repeat: int = 3, quick: bool = False, stream=print) -> dict:
         f"{cost.run_no_record_s:.2f} s without, {cost.run_record_s:.2f} s with "
         f"(+{100 * cost.run_overhead:.0f} %), loop +{100 * cost.sim_overhead:.0f} %, "
         f"recording.html {cost.recording_bytes / 1e6:.1f} MB"
+    )
+    r["stop"] = sl = stop_latency(repeat)
+    r["stop_latency_s"] = sl["stop_latency_s"]
+    stream(
+        f"SIGTERM to a stopped `cdpr-drake run E4`, its files written (worst of "
+        f"{repeat}): paced at 1e-6x real time {sl['paced_s']:.3f} s, unpaced "
+        f"{sl['unpaced_s']:.3f} s; to the end of its process {sl['paced_exit_s']:.2f}"
+        f" and {sl['unpaced_exit_s']:.2f} s: "
+        + verdict("stop_latency_s", sl["stop_latency_s"])
     )
     r["targets"] = {k: verdict(k, r[k]) for k in TARGETS}
     return r

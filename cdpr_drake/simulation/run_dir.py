@@ -235,6 +235,7 @@ class RunDirectory:
             "host": socket.gethostname(),
             "heartbeat": time.time(),
         }
+        self._plain_meta = None
         self.write_meta()
 
     @property
@@ -244,14 +245,19 @@ class RunDirectory:
 
     def write_meta(self) -> None:
         write_json(self.path / "meta.json", self.meta)
+        self._plain_meta = None  # meta may have changed: heartbeat redoes it
 
     def heartbeat(self, sim_time_s: float, samples: int) -> None:
         """Notes in meta.json (without fsync) that the run is alive: the wall
         time now, the simulated time reached and the samples on disk."""
-        self.meta.update(
+        beat = dict(
             heartbeat=time.time(), sim_time_s=float(sim_time_s), samples=int(samples)
         )
-        _write_unsynced(self.path / "meta.json", json.dumps(_plain(self.meta)))
+        self.meta.update(beat)
+        if self._plain_meta is None:  # the JSON form, made once a run
+            self._plain_meta = _plain(self.meta)
+        self._plain_meta.update(beat)
+        _write_unsynced(self.path / "meta.json", json.dumps(self._plain_meta))
 
     def write_signals(self, signals: dict) -> None:
         """Writes signals.npz whole, then drops the chunks it supersedes."""
