@@ -1,20 +1,28 @@
 """Meshcat visualisation of a CDPR: a live view and a recorded HTML replay.
 
-`CdprVisualizer` draws the frame, the exit points, the platform, the camera
-frustum, the tag, the cables coloured by tension (slack ones grey and dashed)
-and the estimated pose as a ghost. `add_visualizer` wires it to any diagram's
-ports. `start_recording` / `write_recording` turn a run into a self-contained
-`recording.html` (Meshcat's StartRecording / PublishRecording / StaticHtml).
+`CdprVisualizer` draws the frame, the exit points with their cable labels
+(C1…Cm), the platform, the camera frustum, the tag, the cables in three
+styles (taut: coloured by tension; below τ_t: thin and grey; slack, at zero
+force: grey and dashed), the estimated pose as a ghost, and a heads-up
+display: the time and the tension legend with its numbers. The view is
+framed on the robot's frame. `add_visualizer` wires it to any diagram's
+ports. `start_recording` / `write_recording` turn a run into a
+self-contained `recording.html` (Meshcat's StartRecording /
+PublishRecording / StaticHtml).
 
 Why the cables are drawn the way they are: a Meshcat animation records only
 transforms and properties, never SetObject (so SetLineSegments with a new
 Rgba would not replay). Each cable is therefore a fixed unit object along +z,
 placed at A_i by a transform, stretched to |A_i B_i| by the "scale" property,
 coloured through its material's "color[r]", "color[g]", "color[b]" and
-switched between its taut and its slack form by "visible". All of these are
-recorded, and they behave the same in a live browser and in the replay.
+switched between its three forms by "visible". The time readout is made the
+same way: one quad per digit value in each digit's place, shown by
+"visible". All of these are recorded, and they behave the same in a live
+browser and in the replay. How text is drawn at all: meshcat_text.
 """
 
+import logging
+import math
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +35,19 @@ from pydrake.systems.sensors import ImageRgba8U
 from cdpr_drake.common.files import atomic_write
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+from cdpr_drake.systems.meshcat_text import (
+    CAMERA_FOV_DEG,
+    HUD_DEPTH,
+    HUD_PARENT,
+    glyph_image,
+    hud_left,
+    hud_metres,
+    image_quad,
+    label_image,
+    legend_image,
+    readout_panel_image,
+    set_quad,
+)
 
 # The jet-like colormap of cable tension: evenly spaced stops at 0, ¼, ½, ¾
 # and 1 of the maximum tension (blue, cyan, green, yellow, red).
@@ -40,7 +61,29 @@ PLATFORM_RGBA = Rgba(0.85, 0.1, 0.85, 1.0)
 ESTIMATE_RGBA = Rgba(0.4, 0.6, 1.0, 0.3)
 
 
+# A cable below τ_t that still pulls: solid, thinner and grey.
+BELOW_THRESHOLD_RGBA = Rgba(0.55, 0.55, 0.55, 1.0)
+
+
+# A slack cable, at zero force: dashed and darker grey.
 SLACK_RGBA = Rgba(0.35, 0.35, 0.35, 1.0)
+
+
+# The three forms of a cable, in the order of CdprVisualizer's children.
+TAUT, BELOW_THRESHOLD, SLACK = 0, 1, 2
+CABLE_FORMS = ("taut", "below", "slack")
+
+
+# The time readout: "#" is a digit's place (up to 9999.99 s).
+READOUT_TEMPLATE = "t = ####.## s"
+
+
+# The cable labels' height, in window heights.
+LABEL_HEIGHT = 0.035
+
+
+# A digit's place not drawn yet (None is a blank place).
+_UNSENT = -1
 
 
 FRAME_RGBA = Rgba(0.15, 0.15, 0.15, 1.0)
@@ -75,6 +118,141 @@ def tension_color(tau: float, max_tension: float) -> tuple[float, float, float]:
         (1.0 - w) * c0[1] + w * c1[1],
         (1.0 - w) * c0[2] + w * c1[2],
     )
+
+
+# The heads-up display's layout, in window heights.
+HUD_MARGIN = 0.02
+TIME_HEIGHT = 0.055
+LEGEND_HEIGHT = 0.36
+
+
+def hud_boxes(max_tension: float, tau_threshold: float) -> dict:
+    """Where the heads-up display's parts are, as (left, bottom, right, top)
+    in window heights from the window's centre (+x right, +y up): "time"
+    (the readout's panel) at the top left, "digits" (a list: the readout's
+    digit cells, the "#" of READOUT_TEMPLATE) in it, and "legend" under it.
+    Their left edges are HUD_MARGIN inside the narrowest window laid out for
+    (meshcat_text.HUD_MIN_ASPECT)."""
+    left, top = hud_left() + HUD_MARGIN, 0.5 - HUD_MARGIN
+    panel = readout_panel_image(READOUT_TEMPLATE)
+    width = TIME_HEIGHT * panel.shape[1] / panel.shape[0]
+    time = (left, top - TIME_HEIGHT, left + width, top)
+    # The panel has a cell of margin each side.
+    cell = width / (len(READOUT_TEMPLATE) + 2)
+    digits = [
+        (left + (k + 1) * cell, time[1], left + (k + 2) * cell, top)
+        for k, c in enumerate(READOUT_TEMPLATE)
+        if c == "#"
+    ]
+    legend = legend_image(max_tension, tau_threshold, tension_color)
+    width = LEGEND_HEIGHT * legend.shape[1] / legend.shape[0]
+    top = time[1] - 0.015
+    return dict(
+        time=time,
+        digits=digits,
+        legend=(left, top - LEGEND_HEIGHT, left + width, top),
+    )
+
+
+def cable_form(tau: float, tau_threshold: float) -> int:
+    """How a cable at tension tau is drawn: TAUT at τ ≥ τ_t, BELOW_THRESHOLD
+    at 0 < τ < τ_t, SLACK at zero force (or below, or NaN: no reading)."""
+    if tau >= tau_threshold:
+        return TAUT
+    if tau > 0.0:
+        return BELOW_THRESHOLD
+    return SLACK
+
+
+def readout_digits(t: float) -> tuple:
+    """The digits (0–9, None for a blank) of the time readout's places in
+    READOUT_TEMPLATE at time t, s, clipped to [0, 9999.99]."""
+    text = f"{min(max(t, 0.0), 9999.99):7.2f}".replace(".", "")
+    return tuple(None if c == " " else int(c) for c in text)
+
+
+def frame_box(p_WA, margin: float):
+    """(lo, hi): the drawn frame, the box through the exit points padded by
+    margin, from the floor (z = 0) up."""
+    p_WA = np.asarray(p_WA, dtype=float)
+    lo = p_WA.min(axis=0) - margin
+    hi = p_WA.max(axis=0) + margin
+    lo[2] = 0.0
+    return lo, hi
+
+
+# The direction the default view looks from, from the frame's centre.
+VIEW_DIRECTION = (1.4, -1.15, 0.7)
+
+
+def frame_view(lo, hi, fov_deg=CAMERA_FOV_DEG, fill: float = 0.9, shift=0.12):
+    """(view_from, view_to), W: a view of the box [lo, hi] from
+    VIEW_DIRECTION, at the distance where the box's bounding sphere fills
+    `fill` of a vertical field of view of fov_deg (Meshcat's camera), so
+    that all of the frame is in a window at least as wide as tall; the box
+    is moved `shift` window heights to the right, off the legend."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    centre = 0.5 * (lo + hi)
+    radius = 0.5 * np.linalg.norm(hi - lo)
+    direction = np.array(VIEW_DIRECTION) / np.linalg.norm(VIEW_DIRECTION)
+    half_fov = math.radians(fov_deg) / 2.0
+    distance = radius / math.sin(fill * half_fov)
+    right = np.cross(-direction, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    # Moving the camera and its target left moves the picture right.
+    left = -shift * 2.0 * distance * math.tan(half_fov) * right
+    return centre + distance * direction + left, centre + left
+
+
+def label_positions(p_WA, view_from, view_to, aspects, height=None):
+    """(positions m × 3 in W, heights m): labels of the exit points, each
+    `height` window heights tall (LABEL_HEIGHT) as seen from view_from
+    looking at view_to, of width/height aspects[i], in the plane through
+    its exit point that faces the view (facing): just above the point,
+    moved sideways as little as keeps any two from overlapping in the
+    picture."""
+    height = LABEL_HEIGHT if height is None else height
+    p_WA = np.asarray(p_WA, dtype=float)
+    view_from = np.asarray(view_from, dtype=float)
+    R = facing(view_from, view_to).matrix()
+    # Each point in the picture: its x and y on the view's axes over its
+    # depth, in window heights (the view spans tan(fov/2) each side).
+    per_depth = 2.0 * math.tan(math.radians(CAMERA_FOV_DEG) / 2.0)
+    p_V = (p_WA - view_from) @ R
+    depth = -p_V[:, 2]
+    xy = p_V[:, :2] / (depth * per_depth)[:, np.newaxis]
+    centre = xy + [0.0, 0.9 * height]
+    half = 0.5 * height * np.asarray(aspects, dtype=float)
+    m = len(p_WA)
+    for _ in range(100):
+        moved = False
+        for i in range(m):
+            for j in range(i + 1, m):
+                gap_x = half[i] + half[j] - abs(centre[i, 0] - centre[j, 0])
+                gap_y = height - abs(centre[i, 1] - centre[j, 1])
+                if gap_x > 1e-9 and gap_y > 1e-9:
+                    # Apart sideways, the one on the left to the left.
+                    side = 1.0 if (xy[i, 0], i) < (xy[j, 0], j) else -1.0
+                    centre[i, 0] -= side * 0.5 * gap_x
+                    centre[j, 0] += side * 0.5 * gap_x
+                    moved = True
+        if not moved:
+            break
+    offset = (centre - xy) * (depth * per_depth)[:, np.newaxis]
+    positions = p_WA + offset @ R[:, :2].T
+    return positions, height * depth * per_depth
+
+
+def facing(view_from, view_to) -> RotationMatrix:
+    """R_WL of a label that faces the view (its +z towards view_from, its +y
+    up)."""
+    n = np.asarray(view_from, float) - np.asarray(view_to, float)
+    n /= np.linalg.norm(n)
+    x = np.cross([0.0, 0.0, 1.0], n)
+    if np.linalg.norm(x) < 1e-9:  # seen from straight above
+        x = np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    return RotationMatrix(np.column_stack([x, np.cross(n, x), n]))
 
 
 def _intrinsics(camera_intrinsics):
@@ -139,9 +317,11 @@ class CdprVisualizer(DiscreteLeafSystem):
 
     Input ports:
       X_WP (abstract RigidTransform): the platform pose.
-      tension (m): cable tensions, N. A cable below tau_threshold (or NaN) is
-        drawn slack: a thin grey dashed line. A taut one is a thin cylinder
-        coloured by `tension_color` from 0 to robot.max_tension.
+      tension (m): cable tensions, N. Each cable is drawn in one of three
+        forms (cable_form): taut (τ ≥ tau_threshold), a cylinder coloured by
+        `tension_color` from 0 to robot.max_tension; below tau_threshold
+        but pulling (0 < τ < τ_t), a thinner grey cylinder; slack (τ = 0,
+        or NaN: no reading), a grey dashed line.
       X_WP_hat (abstract RigidTransform), only if show_estimate: the estimated
         pose, drawn as a translucent ghost of the platform.
 
@@ -151,15 +331,26 @@ class CdprVisualizer(DiscreteLeafSystem):
     time as time_in_recording, so a Meshcat that is recording
     (`start_recording`) keeps each frame of the animation.
 
-    Static objects: the frame (the box through the exit points, padded by
-    frame_margin, from the floor up), the exit points, the platform box
-    (robot.platform_size, centred on P), the camera frustum (if X_PC and
-    camera_intrinsics are given; fixed in P, out to frustum_depth) and the
-    tag on the floor (if X_WT is given; a black square of side tag_size in a
-    white margin, face +Tz). camera_intrinsics is a Drake CameraInfo or a
-    cdpr_drake.model.camera.IntrinsicsConfig. Paths are under "/" + prefix. The
-    browser's view is set with SetCameraPose(view_from, view_to), in W,
-    unless view_from is None.
+    Static objects: the frame (frame_box: the box through the exit points,
+    padded by frame_margin, from the floor up), the exit points, the
+    platform box (robot.platform_size, centred on P), the camera frustum (if
+    X_PC and camera_intrinsics are given; fixed in P, out to frustum_depth)
+    and the tag on the floor (if X_WT is given; a black square of side
+    tag_size in a white margin, face +Tz). camera_intrinsics is a Drake
+    CameraInfo or a cdpr_drake.model.camera.IntrinsicsConfig. Paths are
+    under "/" + prefix. With `text`, each exit point is labelled C1…Cm
+    (label_positions, facing the view) and a heads-up display under the
+    browser camera (paths["hud"]) shows the time (READOUT_TEMPLATE) and the
+    tension legend: the colour bar with its numbers, τ_t and the three
+    cable forms.
+
+    Sizes follow the frame: cable_radius and exit_point_radius default to
+    0.0025 and 0.01 of its largest side; a label is LABEL_HEIGHT of the
+    window tall in the first view, above its exit point (label_positions).
+    The
+    browser's view is set with SetCameraPose(view_from, view_to), in W;
+    view_from "frame" (the default) frames the robot's frame (frame_view),
+    None leaves the view alone.
     """
 
     def __init__(
@@ -175,10 +366,12 @@ class CdprVisualizer(DiscreteLeafSystem):
         tag_size: float = 0.08,
         frustum_depth: float = 0.2,
         frame_margin: float = 0.045,
-        cable_radius: float = 0.003,
+        cable_radius: float | None = None,
+        exit_point_radius: float | None = None,
         prefix: str = "cdpr",
-        view_from=(1.4, -1.15, 1.2),
-        view_to=(0.0, 0.0, 0.5),
+        view_from="frame",
+        view_to=None,
+        text: bool = True,
     ):
         super().__init__()
         if not publish_period > 0:
@@ -195,29 +388,51 @@ class CdprVisualizer(DiscreteLeafSystem):
         self._tag_size = float(tag_size)
         self._frustum_depth = float(frustum_depth)
         self._frame_margin = float(frame_margin)
-        self._cable_radius = float(cable_radius)
+        self._box = frame_box(self._p_WA, self._frame_margin)
+        size = float(np.max(self._box[1] - self._box[0]))
+        self._cable_radius = 0.0025 * size if cable_radius is None else cable_radius
+        self._exit_point_radius = (
+            0.01 * size if exit_point_radius is None else exit_point_radius
+        )
+        if isinstance(view_from, str):
+            if view_from != "frame":
+                raise ValueError(f"view_from: expected 'frame', got {view_from!r}")
+            view_from, view_to = frame_view(*self._box)
         self._view = None if view_from is None else (view_from, view_to)
+        self._text = bool(text)
         m = robot.num_cables
         root = "/" + prefix
         self.paths = dict(
             root=root,
             frame=f"{root}/frame",
             exit_points=f"{root}/exit_points",
+            labels=f"{root}/labels",
             platform=f"{root}/platform",
             platform_box=f"{root}/platform/box",
             camera=f"{root}/platform/camera",
             tag=f"{root}/tag",
             estimate=f"{root}/estimate",
+            hud=f"{HUD_PARENT}/{prefix}_hud",
         )
-        # One group per cable (transform and scale), with a taut and a slack
-        # child (colour and visibility).
+        self.paths["time"] = f"{self.paths['hud']}/time"
+        self.paths["legend"] = f"{self.paths['hud']}/legend"
+        # One group per cable (transform and scale), with a child per form
+        # (colour and visibility).
         self.cable_paths = [f"{root}/cables/C{i + 1}" for i in range(m)]
-        self._taut_paths = [f"{c}/taut" for c in self.cable_paths]
-        self._slack_paths = [f"{c}/slack" for c in self.cable_paths]
+        self.label_paths = [f"{self.paths['labels']}/C{i + 1}" for i in range(m)]
+        self._form_paths = [
+            [f"{c}/{form}" for form in CABLE_FORMS] for c in self.cable_paths
+        ]
         self._taut_objects = [f"{c}/taut/<object>" for c in self.cable_paths]
-        # The slack flags last sent. "visible" keys are discrete in the
+        # The digits' quads: [place][digit].
+        self.digit_paths = [
+            [f"{self.paths['time']}/d{k}/{v}" for v in range(10)]
+            for k in range(READOUT_TEMPLATE.count("#"))
+        ]
+        # The forms and digits last sent. "visible" keys are discrete in the
         # animation, so they are sent only on a change (reset by draw_static).
-        self._slack = [None] * m
+        self._form = [None] * m
+        self._digits = [_UNSENT] * len(self.digit_paths)
 
         self.X_WP_input = self.DeclareAbstractInputPort(
             "X_WP", AbstractValue.Make(RigidTransform())
@@ -249,15 +464,14 @@ class CdprVisualizer(DiscreteLeafSystem):
         """(Re)creates every object; the moving ones at the identity."""
         mc, p = self._meshcat, self.paths
         mc.Delete(p["root"])
-        self._slack = [None] * len(self._slack)
-        lo = self._p_WA.min(axis=0) - self._frame_margin
-        hi = self._p_WA.max(axis=0) + self._frame_margin
-        lo[2] = 0.0
-        start, end = box_edges(lo, hi)
+        mc.Delete(p["hud"])
+        self._form = [None] * len(self._form)
+        self._digits = [_UNSENT] * len(self._digits)
+        start, end = box_edges(*self._box)
         mc.SetLineSegments(p["frame"], start, end, 2.0, FRAME_RGBA)
         for i, p_WAi in enumerate(self._p_WA):
             path = f"{p['exit_points']}/A{i + 1}"
-            mc.SetObject(path, Sphere(0.012), EXIT_POINT_RGBA)
+            mc.SetObject(path, Sphere(self._exit_point_radius), EXIT_POINT_RGBA)
             mc.SetTransform(path, RigidTransform(p_WAi))
         mc.SetObject(p["platform_box"], Box(*self._platform_size), PLATFORM_RGBA)
         if self._X_PC is not None and self._camera_info is not None:
@@ -281,14 +495,67 @@ class CdprVisualizer(DiscreteLeafSystem):
             )
         dash_start, dash_end = _dashes(24)
         for path in self.cable_paths:
-            # A unit cylinder from z = 0 to z = 1 of the cable's frame.
+            # Unit cylinders from z = 0 to z = 1 of the cable's frame.
             mc.SetObject(
                 f"{path}/taut", Cylinder(self._cable_radius, 1.0), Rgba(0, 0, 1, 1)
             )
             mc.SetTransform(f"{path}/taut", RigidTransform([0.0, 0.0, 0.5]))
+            mc.SetObject(
+                f"{path}/below",
+                Cylinder(0.6 * self._cable_radius, 1.0),
+                BELOW_THRESHOLD_RGBA,
+            )
+            mc.SetTransform(f"{path}/below", RigidTransform([0.0, 0.0, 0.5]))
             mc.SetLineSegments(f"{path}/slack", dash_start, dash_end, 1.0, SLACK_RGBA)
         if self._view is not None:
             mc.SetCameraPose(np.array(self._view[0]), np.array(self._view[1]))
+        if self._text:
+            self._draw_labels()
+            self._draw_hud()
+
+    def _draw_labels(self) -> None:
+        mc = self._meshcat
+        view = self._view or frame_view(*self._box)
+        R_WL = facing(*view)
+        images = [label_image(f"C{i + 1}") for i in range(len(self.label_paths))]
+        aspects = [image.shape[1] / image.shape[0] for image in images]
+        where, heights = label_positions(self._p_WA, *view, aspects)
+        for i, path in enumerate(self.label_paths):
+            mesh, _ = image_quad(images[i], heights[i] * aspects[i], f"C{i + 1}.gltf")
+            set_quad(mc, path, mesh)
+            mc.SetTransform(path, RigidTransform(R_WL, where[i]))
+
+    def _draw_hud(self) -> None:
+        """The time readout and the legend, where hud_boxes puts them."""
+        mc, p, u = self._meshcat, self.paths, hud_metres
+        boxes = hud_boxes(self._max_tension, self._tau_threshold)
+
+        def place(path, mesh, box, z=0.0):
+            set_quad(mc, path, mesh)
+            x, y = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
+            mc.SetTransform(path, RigidTransform([u(x), u(y), z]))
+
+        mc.SetTransform(p["hud"], RigidTransform([0.0, 0.0, -HUD_DEPTH]))
+        box = boxes["time"]
+        panel = readout_panel_image(READOUT_TEMPLATE)
+        place(
+            f"{p['time']}/panel",
+            image_quad(panel, u(box[2] - box[0]), "time.gltf")[0],
+            box,
+        )
+        for v in range(10):
+            glyph = glyph_image(str(v))
+            cell = boxes["digits"][0]
+            mesh, _ = image_quad(glyph, u(cell[2] - cell[0]), f"digit{v}.gltf")
+            for k, cell in enumerate(boxes["digits"]):
+                # A little nearer the camera than the panel.
+                place(self.digit_paths[k][v], mesh, cell, 1e-4)
+                mc.SetProperty(self.digit_paths[k][v], "visible", False)
+        box = boxes["legend"]
+        legend = legend_image(self._max_tension, self._tau_threshold, tension_color)
+        place(
+            p["legend"], image_quad(legend, u(box[2] - box[0]), "legend.gltf")[0], box
+        )
 
     def _draw(self, context) -> None:
         mc = self._meshcat
@@ -309,17 +576,38 @@ class CdprVisualizer(DiscreteLeafSystem):
             mc.SetTransform(path, RigidTransform(R_WC, self._p_WA[i]), t)
             mc.SetProperty(path, "scale", [1.0, 1.0, d[i]], t)
             tau_i = float(tau[i])
-            slack = not tau_i >= self._tau_threshold
-            if slack != self._slack[i]:
-                mc.SetProperty(self._taut_paths[i], "visible", not slack, t)
-                mc.SetProperty(self._slack_paths[i], "visible", slack, t)
-                self._slack[i] = slack
-            if not slack:
+            form = cable_form(tau_i, self._tau_threshold)
+            if form != self._form[i]:
+                for k, form_path in enumerate(self._form_paths[i]):
+                    if self._form[i] is None or k in (form, self._form[i]):
+                        mc.SetProperty(form_path, "visible", k == form, t)
+                self._form[i] = form
+            if form == TAUT:
                 r, g, b = tension_color(tau_i, self._max_tension)
                 obj = self._taut_objects[i]
                 mc.SetProperty(obj, "material.color[r]", r, t)
                 mc.SetProperty(obj, "material.color[g]", g, t)
                 mc.SetProperty(obj, "material.color[b]", b, t)
+        if self._text:
+            self._draw_time(context.get_time(), t)
+
+    def _draw_time(self, time: float, t: float) -> None:
+        mc = self._meshcat
+        for k, digit in enumerate(readout_digits(time)):
+            last = self._digits[k]
+            if digit == last:
+                continue
+            paths = self.digit_paths[k]
+            if last is _UNSENT:
+                # The first frame since draw_static: every quad gets a key,
+                # so that none shows before its first change.
+                for v, path in enumerate(paths):
+                    mc.SetProperty(path, "visible", v == digit, t)
+            else:
+                mc.SetProperty(paths[last], "visible", False, t)
+                if digit is not None:
+                    mc.SetProperty(paths[digit], "visible", True, t)
+            self._digits[k] = digit
 
 
 def add_visualizer(
@@ -355,8 +643,17 @@ def add_visualizer(
 
 def make_meshcat() -> Meshcat:
     """A Meshcat server on localhost only, on a free port (Drake tries
-    7000–7099)."""
-    return Meshcat(MeshcatParams(host="localhost"))
+    7000–7099), started without Drake's "Meshcat listening for connections"
+    log line: a run that only records has nobody to tell, and the command
+    line prints the address itself when a live view is asked for."""
+    logger = logging.getLogger("drake")
+    level = logger.level
+    # pydrake passes the Python logger's level on to Drake's C++ logger.
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat(MeshcatParams(host="localhost"))
+    finally:
+        logger.setLevel(level)
 
 
 def start_recording(

@@ -1,9 +1,12 @@
 """CdprVisualizer alone on fixed inputs (the Meshcat scene it leaves), the
-tension colormap by hand, and the plant demo's recording.html."""
+tension colormap, the cable forms, the time readout's digits, the view and
+the labels' places by hand, the text quads, and the plant demo's
+recording.html (its animation, labels, legend and readout)."""
 
-import base64
+import json
 import re
-import struct
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -15,113 +18,33 @@ from pydrake.systems.sensors import CameraInfo
 from cdpr_drake.assembly.plant_demo import PlantDemoConfig, initial_pose
 from cdpr_drake.model.robot import load_robot
 from cdpr_drake.simulation.plant_demo import run
+from cdpr_drake.systems.meshcat_text import HUD_MIN_ASPECT, label_image, quad_gltf
 from cdpr_drake.systems.visualizer import (
+    BELOW_THRESHOLD,
+    READOUT_TEMPLATE,
+    SLACK,
+    TAUT,
     CdprVisualizer,
     add_visualizer,
     box_edges,
+    cable_form,
+    frame_box,
+    frame_view,
     frustum_segments,
+    hud_boxes,
+    label_positions,
     make_meshcat,
+    readout_digits,
     tension_color,
 )
-
-EXT = {0xC7: 1, 0xC8: 2, 0xC9: 4, 0xD4: 0, 0xD5: 0, 0xD6: 0, 0xD7: 0, 0xD8: 0}
-FIXEXT = {0xD4: 1, 0xD5: 2, 0xD6: 4, 0xD7: 8, 0xD8: 16}
-
-
-class Ext:
-    """A msgpack extension value; Meshcat's float arrays are type 0x17
-    (little-endian float32)."""
-
-    def __init__(self, code, raw):
-        self.code, self.raw = code, raw
-
-    def floats(self):
-        assert self.code == 0x17, hex(self.code)
-        return list(struct.unpack(f"<{len(self.raw) // 4}f", self.raw))
-
-
-def unpack(data: bytes):
-    """A minimal msgpack decoder, enough for Meshcat's packed messages."""
-
-    def read(i):
-        b = data[i]
-        i += 1
-        if b <= 0x7F:
-            return b, i
-        if b >= 0xE0:
-            return b - 0x100, i
-        if 0x80 <= b <= 0x8F:
-            return read_map(i, b & 0x0F)
-        if 0x90 <= b <= 0x9F:
-            return read_array(i, b & 0x0F)
-        if 0xA0 <= b <= 0xBF:
-            n = b & 0x1F
-            return data[i : i + n].decode(), i + n
-        fixed = {
-            0xC0: (0, lambda s: None),
-            0xC2: (0, lambda s: False),
-            0xC3: (0, lambda s: True),
-            0xCA: (4, lambda s: struct.unpack(">f", s)[0]),
-            0xCB: (8, lambda s: struct.unpack(">d", s)[0]),
-            0xCC: (1, lambda s: s[0]),
-            0xCD: (2, lambda s: struct.unpack(">H", s)[0]),
-            0xCE: (4, lambda s: struct.unpack(">I", s)[0]),
-            0xCF: (8, lambda s: struct.unpack(">Q", s)[0]),
-            0xD0: (1, lambda s: struct.unpack(">b", s)[0]),
-            0xD1: (2, lambda s: struct.unpack(">h", s)[0]),
-            0xD2: (4, lambda s: struct.unpack(">i", s)[0]),
-            0xD3: (8, lambda s: struct.unpack(">q", s)[0]),
-        }
-        if b in fixed:
-            n, f = fixed[b]
-            return f(data[i : i + n]), i + n
-        sized = {  # type byte: (length bytes, kind)
-            0xC4: (1, "bin"),
-            0xC5: (2, "bin"),
-            0xC6: (4, "bin"),
-            0xD9: (1, "str"),
-            0xDA: (2, "str"),
-            0xDB: (4, "str"),
-            0xDC: (2, "array"),
-            0xDD: (4, "array"),
-            0xDE: (2, "map"),
-            0xDF: (4, "map"),
-        }
-        if b in EXT:  # three.js typed arrays (meshcat's ext types)
-            k = EXT[b]
-            n = int.from_bytes(data[i : i + k], "big") if k else FIXEXT[b]
-            code, raw = data[i + k], data[i + k + 1 : i + k + 1 + n]
-            return Ext(code, raw), i + k + 1 + n
-        if b not in sized:
-            raise ValueError(f"msgpack type 0x{b:02x} not handled")
-        k, kind = sized[b]
-        n = int.from_bytes(data[i : i + k], "big")
-        i += k
-        if kind == "array":
-            return read_array(i, n)
-        if kind == "map":
-            return read_map(i, n)
-        raw = data[i : i + n]
-        return (raw.decode() if kind == "str" else raw), i + n
-
-    def read_array(i, n):
-        out = []
-        for _ in range(n):
-            v, i = read(i)
-            out.append(v)
-        return out, i
-
-    def read_map(i, n):
-        out = {}
-        for _ in range(n):
-            k, i = read(i)
-            v, i = read(i)
-            out[k] = v
-        return out, i
-
-    value, end = read(0)
-    assert end == len(data)
-    return value
+from tests.systems.meshcat_page import (
+    animation_of,
+    object_paths,
+    project,
+    tracks_of,
+    unpack,
+    value_at,
+)
 
 
 def test_tension_color_by_hand():
@@ -186,9 +109,10 @@ def test_visualizer_on_fixed_inputs(meshcat):
     X_WP = initial_pose()
     X_WP_hat = RigidTransform(X_WP.rotation(), X_WP.translation() + [0.02, 0, 0])
     tau = np.full(robot.num_cables, 20.0)
-    tau[0] = 0.3  # slack
-    tau[1] = np.nan  # an unreadable tension is drawn slack too
+    tau[0] = 0.3  # below τ_t, still pulling
+    tau[1] = np.nan  # an unreadable tension is drawn slack
     tau[2] = robot.max_tension / 2
+    tau[4] = 0.0  # slack
     visualizer.X_WP_input.FixValue(context, X_WP)
     visualizer.X_WP_hat_input.FixValue(context, X_WP_hat)
     visualizer.tension_input.FixValue(context, tau)
@@ -203,9 +127,16 @@ def test_visualizer_on_fixed_inputs(meshcat):
         p["tag"] + "/black",
         p["estimate"] + "/box",
         visualizer.cable_paths[-1] + "/taut",
+        visualizer.cable_paths[-1] + "/below",
         visualizer.cable_paths[-1] + "/slack",
+        *visualizer.label_paths,
+        p["legend"],
+        p["time"] + "/panel",
+        *[path for place in visualizer.digit_paths for path in place],
     ]:
         assert meshcat.HasPath(path), path
+    assert len(visualizer.label_paths) == robot.num_cables
+    assert len(visualizer.digit_paths) == READOUT_TEMPLATE.count("#") == 6
 
     def matrix(path):
         msg = packed(meshcat, "Transform", path)
@@ -220,13 +151,20 @@ def test_visualizer_on_fixed_inputs(meshcat):
     def prop(path, name):
         return packed(meshcat, "Property", path, name)["value"]
 
-    for i in (0, 1):  # slack: the dashed line shows, the cylinder does not
+    def shown(i):
         c = visualizer.cable_paths[i]
-        assert prop(c + "/taut", "visible") is False
-        assert prop(c + "/slack", "visible") is True
+        return [f for f in ("taut", "below", "slack") if prop(f"{c}/{f}", "visible")]
+
+    assert shown(0) == ["below"]
+    assert shown(1) == shown(4) == ["slack"]
+    assert shown(2) == shown(3) == ["taut"]
+    # t = 0: the readout shows "   0.00", the blank places nothing.
+    digits = [
+        [v for v in range(10) if prop(place[v], "visible")]
+        for place in visualizer.digit_paths
+    ]
+    assert digits == [[], [], [], [0], [0], [0]]
     c = visualizer.cable_paths[2]
-    assert prop(c + "/taut", "visible") is True
-    assert prop(c + "/slack", "visible") is False
     rgb = [prop(c + "/taut/<object>", f"material.color[{k}]") for k in "rgb"]
     np.testing.assert_allclose(rgb, [0.0, 1.0, 0.0])  # half of max: green
     rgb = [
@@ -244,6 +182,112 @@ def test_visualizer_on_fixed_inputs(meshcat):
     np.testing.assert_allclose(X_WCi[:3, 2], u, atol=1e-12)
     scale = prop(visualizer.cable_paths[i], "scale")
     np.testing.assert_allclose(scale, [1, 1, np.linalg.norm(p_WB - robot.p_WA[i])])
+
+
+def test_cable_forms_by_hand():
+    assert cable_form(5.0, 1.0) == cable_form(1.0, 1.0) == TAUT
+    assert cable_form(0.999, 1.0) == cable_form(1e-9, 1.0) == BELOW_THRESHOLD
+    assert cable_form(0.0, 1.0) == cable_form(-2.0, 1.0) == SLACK
+    assert cable_form(np.nan, 1.0) == SLACK
+
+
+def test_readout_digits_by_hand():
+    assert readout_digits(0.0) == (None, None, None, 0, 0, 0)
+    assert readout_digits(1.24) == (None, None, None, 1, 2, 4)
+    assert readout_digits(37.5) == (None, None, 3, 7, 5, 0)
+    assert readout_digits(1234.567) == (1, 2, 3, 4, 5, 7)
+    assert readout_digits(1e7) == (9, 9, 9, 9, 9, 9)
+
+
+@pytest.mark.parametrize("name", ["acrobot", "caspr:tests/data/caspr/CAROCA"])
+def test_the_view_frames_the_robot(name):
+    # Every corner of the frame in an 800 × 600 window (the narrowest laid
+    # out for), to the right of the legend, and the frame not lost in it.
+    robot = load_robot(name)
+    lo, hi = frame_box(robot.p_WA, 0.045)
+    np.testing.assert_allclose(lo[2], 0.0)
+    view_from, view_to = frame_view(lo, hi)
+    corners = np.array(
+        [np.where(np.array(k) == 1, hi, lo) for k in np.ndindex(2, 2, 2)]
+    )
+    width, height = int(600 * HUD_MIN_ASPECT), 600
+    uv = project(corners, view_from, view_to, width, height)
+    legend_right = 0.5 * width + hud_boxes(75.0, 1.0)["legend"][2] * height
+    assert uv[:, 0].min() > 0.0 and uv[:, 0].max() < width, uv
+    assert uv[:, 1].min() > 0.0 and uv[:, 1].max() < height, uv
+    span = np.ptp(uv, axis=0) / [width, height]
+    assert span.max() > 0.55, span
+    top = corners[:, 2] == hi[2]
+    assert uv[top, 0].min() > legend_right - 0.1 * width, (
+        "the frame is under the legend"
+    )
+
+
+@pytest.mark.parametrize("name", ["acrobot", "caspr:tests/data/caspr/CAROCA"])
+def test_labels_sit_above_their_exit_points_apart(name):
+    robot = load_robot(name)
+    view = frame_view(*frame_box(robot.p_WA, 0.045))
+    aspects = [1.6] * robot.num_cables
+    where, heights = label_positions(robot.p_WA, *view, aspects, height=0.04)
+    width, height = 800, 600
+    uv = project(where, *view, width, height)
+    uv_A = project(robot.p_WA, *view, width, height)
+    h = 0.04 * height  # the labels' height in pixels
+    # Above its point (within two heights of it), and no two overlap.
+    assert np.all(uv[:, 1] < uv_A[:, 1])
+    assert np.all(np.linalg.norm(uv - uv_A, axis=1) < 2.5 * h), uv - uv_A
+    for i in range(robot.num_cables):
+        for j in range(i):
+            apart_x = abs(uv[i, 0] - uv[j, 0]) >= 1.6 * h - 1.0
+            apart_y = abs(uv[i, 1] - uv[j, 1]) >= h - 1.0
+            assert apart_x or apart_y, (i, j)
+    # Each label is as tall in the picture as asked: 0.04 of 2 tan(37.5°)
+    # of its depth along the view's axis.
+    axis = (view[0] - view[1]) / np.linalg.norm(view[0] - view[1])
+    depth = (view[0] - where) @ axis
+    np.testing.assert_allclose(heights, 0.04 * 2 * np.tan(np.radians(37.5)) * depth)
+
+
+def test_text_quad_by_hand():
+    import base64
+
+    import cv2
+
+    image = label_image("C12")
+    assert image.shape[2] == 4 and image.dtype == np.uint8
+    # Black text on white: both in the label, and its corners transparent.
+    rgb, alpha = image[..., :3], image[..., 3]
+    assert np.sum((rgb.max(axis=2) < 60) & (alpha > 200)) > 100
+    assert np.sum((rgb.min(axis=2) > 240) & (alpha > 200)) > 500
+    assert alpha[0, 0] == 0
+    text, height = quad_gltf(image, 0.3)
+    assert height == pytest.approx(0.3 * image.shape[0] / image.shape[1])
+    doc = json.loads(text)
+    assert doc["materials"][0]["extensions"] == {"KHR_materials_unlit": {}}
+    blob = base64.b64decode(doc["buffers"][0]["uri"].split(",")[1])
+    xyz = np.frombuffer(blob[:48], np.float32).reshape(4, 3)
+    # In glTF's y-up frame: x across, −z up the picture (Drake's +y).
+    np.testing.assert_allclose(np.ptp(xyz, axis=0), [0.3, 0.0, height], rtol=1e-6)
+    png = base64.b64decode(doc["images"][0]["uri"].split(",")[1])
+    back = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_UNCHANGED)
+    np.testing.assert_array_equal(cv2.cvtColor(back, cv2.COLOR_BGRA2RGBA), image)
+
+
+def test_make_meshcat_says_nothing():
+    # Drake's own Meshcat logs "Meshcat listening for connections at …".
+    code = (
+        "from cdpr_drake.systems.visualizer import make_meshcat\n"
+        "import logging\n"
+        "m = make_meshcat()\n"
+        "print('port', m.port(), logging.getLogger('drake').level)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    assert "listening" not in out.stdout + out.stderr
+    assert out.stdout.startswith("port 70")
+    # The logger's level is given back (INFO: pydrake's default).
+    assert out.stdout.split()[-1] == "20"
 
 
 def test_add_visualizer_wires_the_ports(meshcat):
@@ -274,17 +318,6 @@ def _value(X):
     return AbstractValue.Make(X)
 
 
-def animation_of(html: str) -> dict:
-    """The set_animation command embedded in a Meshcat StaticHtml page."""
-    for b64 in re.findall(
-        r'fetch\("data:application/octet-binary;base64,([^"]*)"', html
-    ):
-        msg = unpack(base64.b64decode(b64))
-        if msg.get("type") == "set_animation":
-            return msg
-    raise AssertionError("no set_animation command in the page")
-
-
 def test_plant_demo_leaves_a_playable_recording(tmp_path):
     out = tmp_path / "demo"
     run_dir = run(PlantDemoConfig(duration_s=1.2, log_rate_hz=50.0), out)
@@ -296,10 +329,7 @@ def test_plant_demo_leaves_a_playable_recording(tmp_path):
     assert html.startswith("<!DOCTYPE html>")
     # Self-contained: no script is loaded from anywhere.
     assert not re.search(r"<script[^>]*\ssrc=", html)
-    tracks = {
-        a["path"]: {t["name"]: t for t in a["clip"]["tracks"]}
-        for a in animation_of(html)["animations"]
-    }
+    tracks = tracks_of(html)
     assert ".position" in tracks["/cdpr/platform"]
     keys = tracks["/cdpr/platform"][".position"]["keys"]
     # 25 frames a second over 1.2 s, the first at t = 0.
@@ -310,6 +340,26 @@ def test_plant_demo_leaves_a_playable_recording(tmp_path):
     # C1 and C2 are paid out from 0.5 s: their slack form turns on.
     visible = tracks["/cdpr/cables/C1/slack"][".visible"]["keys"]
     assert visible[0]["value"] is False and visible[-1]["value"] is True
+    # The labels, the legend and the readout are in the page.
+    hud = "/Cameras/default/rotated/<object>/cdpr_hud"
+    paths = object_paths(html)
+    robot = load_robot()
+    for i in range(robot.num_cables):
+        assert f"/cdpr/labels/C{i + 1}" in paths
+    assert {f"{hud}/legend", f"{hud}/time/panel"} <= paths
+    # The readout spells each frame's time: at frame k, t = k/25 s.
+    fps = animation_of(html)["animations"][0]["clip"]["fps"]
+    for k in range(31):
+        shown = []
+        for place in range(6):
+            on = [
+                v
+                for v in range(10)
+                if value_at(tracks[f"{hud}/time/d{place}/{v}"][".visible"], k)
+            ]
+            assert len(on) <= 1, (k, place, on)
+            shown.append(on[0] if on else None)
+        assert tuple(shown) == readout_digits(k / fps), k
 
 
 def test_no_record_writes_no_recording(tmp_path):
