@@ -4,20 +4,18 @@ Each `fig*` function takes `runs`, a dict {"E1": (meta, signals), ...} (any
 subset of E1–E6, in any order), and returns a matplotlib Figure; `write_all`
 saves them as PNG + SVG. Each experiment has one colour throughout, close to
 the paper's (E1 blue, E3 gray, E4 brown, E5 green, E6 cyan; E2, which the
-paper also draws in blue, is navy here so the two can be told apart).
+paper also draws in blue, is navy here so the two can be told apart); in
+Fig. 6 and 7 the runs with the TCA are dashed over the wide solid lines of
+those without, so that curves which coincide (E1 and E2) both show.
 """
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")  # files only; never needs a display
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.metrics import stability_offline  # noqa: E402
-from analysis.plots import save  # noqa: E402
-from cdpr_drake.simulation.metrics import pose_errors, taut_count  # noqa: E402
+from analysis.metrics import stability_offline
+from cdpr_drake.simulation.metrics import pose_errors, taut_count
 
 EXPERIMENTS = ("E1", "E2", "E3", "E4", "E5", "E6")
 COLORS = {
@@ -54,6 +52,18 @@ def _color(name: str):
     return COLORS.get(name, "black")
 
 
+# VS alone: wide solid lines; VS+TCA: narrow dashed ones drawn over them, so
+# that where a pair coincides (E1 and E2: no slack for the TCA to correct)
+# both stay visible, the wide line showing through the gaps.
+WITH_TCA = ("E2", "E4", "E6")
+
+
+def _line_style(name: str) -> dict:
+    if name in WITH_TCA:
+        return dict(color=_color(name), lw=1.3, ls=(0, (4, 2)), zorder=3)
+    return dict(color=_color(name), lw=2.6, zorder=2)
+
+
 def _tau_t(meta: dict) -> float:
     return float(meta["scenario"]["tca"]["tau_threshold_N"])
 
@@ -69,7 +79,7 @@ def fig6(runs: dict):
         # The paper's l̇ is the controller output: VS (eq. 8) plus TCA (eq. 11).
         l_dot = s["cable_velocity_vs"] + s["cable_velocity_tca"]
         for col, c in enumerate(FIG6_CABLES):
-            kw = dict(color=_color(name), lw=1.2, label=LABELS.get(name, name))
+            kw = dict(_line_style(name), label=LABELS.get(name, name))
             axes[0, col].plot(s["t"], s["cable_length"][:, c - 1], **kw)
             axes[1, col].plot(s["t"], 100.0 * l_dot[:, c - 1], **kw)
             axes[2, col].plot(s["t"], s["tension_measured"][:, c - 1], **kw)
@@ -104,7 +114,7 @@ def fig7(runs: dict):
         _, s = runs[name]
         visible = np.asarray(s["target_visible"], dtype=bool)
         o = s["image_point"][visible]
-        ax.plot(o[:, 0], o[:, 1], color=_color(name), lw=1.5, label=LABELS.get(name))
+        ax.plot(o[:, 0], o[:, 1], label=LABELS.get(name), **_line_style(name))
         o0 = o[0] if len(o) else o0
         o_star = s["features_desired"][3:5]
     if o0 is not None:
@@ -209,6 +219,20 @@ def fig9(runs: dict, stability: dict | None = None):
     fig.suptitle("Fig. 9: cables in tension and the stability criterion")
     fig.tight_layout()
     return fig
+
+
+def save(fig, path_without_suffix) -> list[Path]:
+    """Writes `fig` as .png and .svg and closes it; returns the paths.
+
+    Whatever backend is in use draws them: this module picks none, so that
+    a notebook keeps its inline one (the command line picks Agg)."""
+    paths = []
+    for suffix in (".png", ".svg"):
+        p = Path(path_without_suffix).with_suffix(suffix)
+        fig.savefig(p, dpi=120, bbox_inches="tight")
+        paths.append(p)
+    plt.close(fig)
+    return paths
 
 
 def write_all(runs: dict, out_dir, stability=None, errors=None) -> list[Path]:
