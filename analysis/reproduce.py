@@ -2,9 +2,11 @@
 and compare the simulation with what the paper measured (docs/design.md, section 5).
 
 `reproduce(out)` runs E1–E6 in parallel over the cores (closed_loop.run,
-geometric camera by default, no Meshcat recording), then writes into `out`:
+geometric camera by default, no Meshcat recording unless record), then
+writes into `out`:
 
-    E1/ … E6/      run directories (meta.json, signals.npz, metrics.json)
+    E1/ … E6/      run directories (meta.json, signals.npz, metrics.json;
+                   recording.html with record)
     figures/       Fig. 6–9 as PNG and SVG (analysis.figures)
     summary.json   {"E1": {metrics…}, …}
     report.md      the simulation's numbers beside the paper's, one verdict
@@ -556,9 +558,11 @@ def reproduce(
     jobs=None,
     tension_management=None,
     compare_tension_management=False,
+    record=False,
 ) -> dict:
     """Runs E1–E6 and writes the report (module docstring). Returns the
-    summary {name: metrics}.
+    summary {name: metrics}. record keeps each run's Meshcat replay,
+    out/E*/recording.html.
 
     tension_management ("tca", "tda", "none") replaces the TCA of the
     experiments that have one (E2, E4, E6); E1, E3, E5 stay VS alone. With
@@ -568,7 +572,7 @@ def reproduce(
 
     out = Path(out)
     start = time.perf_counter()
-    common = scenario_overrides(camera, duration, overrides)
+    common = scenario_overrides(camera, duration, overrides, record)
     extra = {}
     if tension_management is not None:
         extra = {n: mode_overrides(tension_management) for n in WITH_TCA}

@@ -30,21 +30,30 @@ def _quiet_worker() -> None:
 
 
 def run_experiment(name: str, out, overrides=()) -> dict:
-    """Simulates one experiment into out/name; returns its meta.json."""
+    """Simulates one experiment into out/name; returns its meta.json. A
+    scenario that records (record: true) leaves out/name/recording.html."""
     from cdpr_drake.model.scenario import load_scenario
     from cdpr_drake.simulation.closed_loop import run
 
     scenario = load_scenario(name, list(overrides))
+    meshcat = None
+    if scenario.record:
+        from cdpr_drake.systems.visualizer import make_meshcat
+
+        meshcat = make_meshcat()
     try:
-        run_dir = run(scenario, Path(out) / name, meshcat=None)
+        run_dir = run(scenario, Path(out) / name, meshcat=meshcat)
     except Exception as e:  # the run directory says so too
         return {"experiment": name, "status": "failed", "failure": str(e)}
     return run_dir.meta
 
 
-def scenario_overrides(camera="geometric", duration=None, overrides=()) -> list:
-    """The `--set` overrides of a reproduce command line."""
-    extra = [f"camera.mode={camera}", "record=false"]
+def scenario_overrides(
+    camera="geometric", duration=None, overrides=(), record=False
+) -> list:
+    """The `--set` overrides of a reproduce command line; record keeps each
+    run's Meshcat replay (recording.html)."""
+    extra = [f"camera.mode={camera}"] + ([] if record else ["record=false"])
     if duration is not None:
         extra.append(f"duration_s={duration}")
     return extra + list(overrides)

@@ -138,6 +138,9 @@ def add_all(sub) -> None:
         action="store_true",
         help="also run E4 and E6 under tca, tda and none; a side-by-side table",
     )
+    p.add_argument(
+        "--record", action="store_true", help="keep each run's recording.html replay"
+    )
     p.set_defaults(func=reproduce)
 
     p = sub.add_parser(
@@ -533,6 +536,7 @@ def reproduce(args) -> int:
         jobs=args.jobs,
         tension_management=args.tension_management,
         compare_tension_management=args.compare_tension_management,
+        record=args.record,
     )
     print(f"reproduce: {len(summary)} runs -> {out / 'report.md'}")
     return 0 if len(summary) == len(experiments) else 1
