@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import EventStatus
+from tqdm import tqdm
 
 from cdpr_drake.simulation.run_dir import RunDirectory
 from cdpr_drake.simulation.signals import SignalSink
@@ -108,31 +109,47 @@ def signals_ignored():
 
 
 class Progress:
-    """A one-line progress bar on a terminal; silent otherwise (logs, CI)."""
+    """A progress bar (tqdm) on a terminal: the simulated seconds done of
+    `total`, the rate in simulated seconds per wall second and the time
+    left. Silent when `stream` (stderr by default) is not a terminal: logs,
+    CI, a worker process, a pipe. `update` takes the value reached."""
 
     def __init__(self, total: float, label: str, stream=None):
         self.total = total
         self.label = label
         self.stream = stream or sys.stderr
         self.enabled = self.stream.isatty()
-        self.start = time.perf_counter()
-
-    def update(self, value: float) -> None:
+        self.bar = None
         if not self.enabled:
             return
-        frac = min(max(value / self.total, 0.0), 1.0) if self.total > 0 else 1.0
-        n = int(30 * frac)
-        elapsed = time.perf_counter() - self.start
-        self.stream.write(
-            f"\r{self.label} [{'#' * n}{'.' * (30 - n)}] "
-            f"{value:6.2f}/{self.total:.2f} s sim, {elapsed:5.1f} s wall"
+        known = math.isfinite(total) and total > 0
+        bar_format = (
+            "{desc} {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated "
+            "[{elapsed}<{remaining}, {rate_noinv_fmt}]"
+            if known
+            else "{desc} {n:.2f} s simulated [{elapsed}, {rate_noinv_fmt}]"
         )
-        self.stream.flush()
+        self.bar = tqdm(
+            total=total if known else None,
+            desc=label,
+            file=self.stream,
+            unit="s sim",
+            bar_format=bar_format,
+            dynamic_ncols=True,
+        )
+
+    def update(self, value: float) -> None:
+        if self.bar is None:
+            return
+        value = max(value, 0.0)
+        if self.bar.total is not None:
+            value = min(value, self.bar.total)
+        self.bar.update(value - self.bar.n)
 
     def close(self) -> None:
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 def advance(
