@@ -399,7 +399,61 @@ def run_experiment(args) -> int:
             print(f"Meshcat: {meshcat.web_url()}")
     run_dir = run(scenario, out, meshcat=meshcat)
     meta = run_dir.meta
-    return _report(scenario.experiment, meta, _simulated(meta), run_dir.path)
+    metrics = _write_metrics(run_dir.path) if meta.get("samples", 0) >= 2 else None
+    status = _report(scenario.experiment, meta, _simulated(meta), run_dir.path)
+    if metrics is not None and meta["status"] == "ok":
+        for line in run_summary(metrics, run_dir.path):
+            print(f"  {line}")
+    return status
+
+
+def _write_metrics(path) -> dict | None:
+    """Writes a run directory's metrics.json when it holds signals; returns
+    the metrics, or None (no signals, or signals the metrics cannot be read
+    from: one line on stderr says why). `run` asks for two samples at
+    least: a fraction of the time needs one interval."""
+    from cdpr_drake.simulation.metrics import METRICS_FILE, write_metrics
+    from cdpr_drake.simulation.run_dir import has_signals
+
+    if not has_signals(path):
+        return None
+    try:
+        return json.loads(write_metrics(path).read_text())
+    except (ValueError, IndexError, KeyError) as e:
+        print(f"{METRICS_FILE}: not written ({e})", file=sys.stderr)
+        return None
+
+
+def run_summary(metrics: dict, path) -> list[str]:
+    """What `run` prints under its outcome line, from its metrics.json: when
+    the features converged, the final pose-estimation error, when each
+    cable slack at the start was taut again, the time with Π > 0 (eq. 10),
+    and the files of the run directory."""
+    t_conv = metrics["time_to_converge_s"]
+    lines = [
+        f"converged at {t_conv:.2f} s" if t_conv is not None else "not converged",
+        f"final pose-estimation error {100 * metrics['final_pose_error_m']:.2f} cm, "
+        f"{metrics['final_pose_error_deg']:.2f} deg",
+    ]
+    recovery = metrics["slack_recovery_time_s"]
+    if recovery:
+        lines.append(
+            "slack recovery: "
+            + ", ".join(
+                f"{c} at {t:.2f} s" if t is not None else f"{c} never"
+                for c, t in recovery.items()
+            )
+        )
+    else:
+        lines.append("no cable slack at the start")
+    lost = sum(b - a for a, b in metrics["unstable_intervals"])
+    lines.append(
+        f"Π > 0 for {100 * metrics['stable_fraction']:.1f} % of the run"
+        + (f" (lost for {lost:.2f} s)" if lost > 0 else "")
+    )
+    files = sorted(p.name for p in Path(path).iterdir() if not p.name.startswith("."))
+    lines.append(f"files: {', '.join(files)}")
+    return lines
 
 
 def write_diagram(args) -> int:
