@@ -269,6 +269,9 @@ def make_samples(spec: SweepSpec, max_runs: int = DEFAULT_MAX_RUNS) -> list[Samp
         try:
             return load_scenario(spec.scenario, overrides)
         except ConfigError as e:
+            # "scenario: cannot read ..." needs no second "scenario: ".
+            if str(e).startswith(f"{where}: "):
+                raise
             raise ConfigError(f"{where}: {e}") from None
 
     common = ["record=false", *spec.overrides]

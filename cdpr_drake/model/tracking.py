@@ -126,6 +126,12 @@ class TrackingScenario(Scenario):
         # What the derivation reads must be valid before it is used.
         self._validate_tracking_fields()
         self.camera.validate("camera")
+        if self.camera.X_CdT is None:
+            raise ConfigError(
+                "camera.X_CdT: expected the robot's tag pose in the camera at the "
+                "start of the track, from which tracking derives initial_pose "
+                "(the built-in tracking scenario sets it)"
+            )
         track = Track(self.track)
         X_WP0 = follow_pose(
             track.X_WT(0.0), self.camera.X_CdT_transform(), self.camera.X_PC_transform()

@@ -1,13 +1,19 @@
-"""Bad input through the real command line: every case must exit with status
-2 and one line on stderr that names the field, with no traceback and no run
+"""Bad input through the command line: every case must exit with status 2
+and one line on stderr that names the field, with no traceback and no run
 directory left behind.
 
 The corpus is tests/data/bad_scenarios/*.yaml; the first line of each file is
-`# expect: <fragment of the message>`. Robot files it refers to are in its
-robots/ folder, relative to the corpus (the commands run there). The cases
-run concurrently (each is a fresh interpreter, about a second of imports).
+`# expect: exit 2 <fragment of the message>` (the format of the hostile
+corpus, tests/cli/test_hostile.py, whose files may also expect exit 0 or 1;
+these all expect 2). Robot files it refers to are in its robots/ folder,
+relative to the corpus (the commands run there). Every case runs
+in-process through the CLI's entry function, cdpr_drake.cli.main; a few
+(REAL_PROCESS) also run in a real interpreter, concurrently.
 """
 
+import contextlib
+import dataclasses
+import io
 import os
 import subprocess
 import sys
@@ -15,6 +21,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+
+from cdpr_drake.cli import main
 
 CORPUS = Path(__file__).parents[1] / "data" / "bad_scenarios"
 SCENARIOS = sorted(CORPUS.glob("*.yaml"))
@@ -91,8 +99,8 @@ if os.geteuid() != 0:  # root reads a file without read permission
 
 def _expected(path: Path) -> str:
     first = path.read_text().splitlines()[0]
-    assert first.startswith("# expect: "), path.name
-    return first[len("# expect: ") :]
+    assert first.startswith("# expect: exit 2 "), path.name
+    return first[len("# expect: exit 2 ") :]
 
 
 def _make_files(tmp: Path) -> None:
@@ -103,7 +111,29 @@ def _make_files(tmp: Path) -> None:
     secret.chmod(0)
 
 
-def _cli(argv, out: Path):
+# Cases also run as `python -m cdpr_drake` (each a second of imports).
+REAL_PROCESS = ("unknown_command", "duration_nan", "plant_demo_bad_robot", "nan_pose")
+
+
+@dataclasses.dataclass
+class Completed:
+    """What the checks read of a process: exit status and stderr."""
+
+    returncode: int
+    stderr: str
+
+
+def _in_process(argv) -> Completed:
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            status = main(argv)
+        except SystemExit as e:  # argparse's usage errors
+            status = e.code
+    return Completed(status, err.getvalue())
+
+
+def _cli(argv):
     return subprocess.run(
         [sys.executable, "-m", "cdpr_drake", *argv],
         cwd=CORPUS,
@@ -116,7 +146,9 @@ def _cli(argv, out: Path):
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    """Runs every case once, concurrently; {name: (argv, completed process)}."""
+    """Runs every case once in-process, and the REAL_PROCESS ones also in a
+    real interpreter, concurrently; {name: (argv, in-process result, real
+    process or None)}."""
     tmp = tmp_path_factory.mktemp("bad_input")
     _make_files(tmp)
     jobs = {}
@@ -130,8 +162,20 @@ def results(tmp_path_factory):
             argv += ["--no-record", "--out", str(tmp / "runs" / name)]
         jobs[name] = argv
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
-        done = {k: pool.submit(_cli, argv, tmp) for k, argv in jobs.items()}
-        yield tmp, {k: (jobs[k], f.result()) for k, f in done.items()}
+        real = {k: pool.submit(_cli, jobs[k]) for k in REAL_PROCESS}
+        old = os.getcwd()
+        os.chdir(CORPUS)
+        try:
+            here = {k: _in_process(argv) for k, argv in jobs.items()}
+        finally:
+            os.chdir(old)
+        yield (
+            tmp,
+            {
+                k: (jobs[k], here[k], real[k].result() if k in real else None)
+                for k in jobs
+            },
+        )
 
 
 def _check(tmp, name, argv, process, fragment):
@@ -150,11 +194,16 @@ def test_the_corpus_is_large_enough():
     assert len({_expected(p) for p in SCENARIOS}) >= 30
 
 
+def _check_both(tmp, name, argv, here, real, fragment):
+    _check(tmp, name, argv, here, fragment)
+    if real is not None:
+        _check(tmp, name, argv, real, fragment)
+
+
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
 def test_bad_scenario_file(results, path):
     tmp, by_name = results
-    argv, process = by_name[path.stem]
-    _check(tmp, path.stem, argv, process, _expected(path))
+    _check_both(tmp, path.stem, *by_name[path.stem], _expected(path))
 
 
 @pytest.mark.parametrize(
@@ -162,5 +211,9 @@ def test_bad_scenario_file(results, path):
 )
 def test_bad_command_line(results, name, fragment):
     tmp, by_name = results
-    argv, process = by_name[name]
-    _check(tmp, name, argv, process, fragment)
+    _check_both(tmp, name, *by_name[name], fragment)
+
+
+def test_some_cases_ran_in_a_real_process(results):
+    _, by_name = results
+    assert all(by_name[k][2] is not None for k in REAL_PROCESS)

@@ -1,3 +1,3 @@
-# expect: camera.mode: expected 'geometric' or 'rendered'
+# expect: exit 2 camera.mode: expected 'geometric' or 'rendered'
 camera:
   mode: fisheye

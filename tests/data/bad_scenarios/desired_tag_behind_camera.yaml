@@ -1,4 +1,4 @@
-# expect: camera.X_CdT: the desired tag pose is outside
+# expect: exit 2 camera.X_CdT: the desired tag pose is outside
 camera:
   X_CdT:
     xyz: [0.0, 0.0, -0.35]

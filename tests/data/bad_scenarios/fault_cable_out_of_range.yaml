@@ -1,3 +1,3 @@
-# expect: faults[0].cable: expected a cable number 1 to 8, got 12
+# expect: exit 2 faults[0].cable: expected a cable number 1 to 8, got 12
 faults:
   - {kind: cable_break, cable: 12, t_start: 1.0}

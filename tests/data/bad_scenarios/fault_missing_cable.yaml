@@ -1,3 +1,3 @@
-# expect: faults[0].cable: required by kind 'winch_stall'
+# expect: exit 2 faults[0].cable: required by kind 'winch_stall'
 faults:
   - {kind: winch_stall, t_start: 1.0}

@@ -1,3 +1,3 @@
-# expect: scenario.faults[0].t_start: expected a finite number
+# expect: exit 2 scenario.faults[0].t_start: expected a finite number
 faults:
   - {kind: tag_occlusion, t_start: .nan}

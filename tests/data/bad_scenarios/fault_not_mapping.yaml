@@ -1,2 +1,2 @@
-# expect: scenario.faults[0]: expected a mapping
+# expect: exit 2 scenario.faults[0]: expected a mapping
 faults: [cable_break]

@@ -1,3 +1,3 @@
-# expect: faults[0].kind: expected one of
+# expect: exit 2 faults[0].kind: expected one of
 faults:
   - {kind: meteor_strike, t_start: 1.0}

@@ -1,2 +1,2 @@
-# expect: scenario.seed: expected a whole number
+# expect: exit 2 scenario.seed: expected a whole number
 seed: 1.5

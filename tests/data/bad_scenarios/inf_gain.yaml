@@ -1,2 +1,2 @@
-# expect: scenario.lambda_gain: expected a finite number
+# expect: exit 2 scenario.lambda_gain: expected a finite number
 lambda_gain: .inf

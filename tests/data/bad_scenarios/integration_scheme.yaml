@@ -1,3 +1,3 @@
-# expect: simulator.integration_scheme: expected one of
+# expect: exit 2 simulator.integration_scheme: expected one of
 simulator:
   integration_scheme: magic

@@ -1,2 +1,2 @@
-# expect: scenario.duration_s: expected a finite number
+# expect: exit 2 scenario.duration_s: expected a finite number
 duration_s: .nan

@@ -1,2 +1,2 @@
-# expect: duration_s: expected a positive number
+# expect: exit 2 duration_s: expected a positive number
 duration_s: -1.0

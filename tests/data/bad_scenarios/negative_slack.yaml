@@ -1,2 +1,2 @@
-# expect: slack_m: expected a length ≥ 0 m
+# expect: exit 2 slack_m: expected a length ≥ 0 m
 slack_m: -0.04

@@ -1,2 +1,2 @@
-# expect: scenario: not valid YAML
+# expect: exit 2 scenario: not valid YAML
 duration_s: [1, 2

@@ -1,3 +1,3 @@
-# expect: initial_pose: expected xyz and rxyz_deg of 3 numbers
+# expect: exit 2 initial_pose: expected xyz and rxyz_deg of 3 numbers
 initial_pose:
   xyz: [0.2, 0.1]

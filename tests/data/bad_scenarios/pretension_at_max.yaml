@@ -1,2 +1,2 @@
-# expect: pretension_min_N: expected below the cables' maximum tension
+# expect: exit 2 pretension_min_N: expected below the cables' maximum tension
 pretension_min_N: 80.0

@@ -1,2 +1,2 @@
-# expect: robot.exit_points_W
+# expect: exit 2 robot.exit_points_W
 robot: robots/exit_point_shape.yaml

@@ -1,2 +1,2 @@
-# expect: robot: cannot read file robots/no_such_robot.yaml
+# expect: exit 2 robot: cannot read file robots/no_such_robot.yaml
 robot: robots/no_such_robot.yaml

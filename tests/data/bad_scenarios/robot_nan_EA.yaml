@@ -1,2 +1,2 @@
-# expect: robot.cable_EA_N[0]: expected a finite number
+# expect: exit 2 robot.cable_EA_N[0]: expected a finite number
 robot: robots/nan_EA.yaml

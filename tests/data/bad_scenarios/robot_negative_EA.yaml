@@ -1,2 +1,2 @@
-# expect: robot.cable_EA_N: expected positive values
+# expect: exit 2 robot.cable_EA_N: expected positive values
 robot: robots/negative_EA.yaml

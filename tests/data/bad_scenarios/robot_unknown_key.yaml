@@ -1,2 +1,2 @@
-# expect: robot.mass_lb: unknown key
+# expect: exit 2 robot.mass_lb: unknown key
 robot: robots/unknown_key.yaml

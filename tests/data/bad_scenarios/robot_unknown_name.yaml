@@ -1,2 +1,2 @@
-# expect: robot: expected a YAML file or one of
+# expect: exit 2 robot: expected a YAML file or one of
 robot: rockbot

@@ -1,2 +1,2 @@
-# expect: slack_cables: expected cable numbers 1 to 8, got 9
+# expect: exit 2 slack_cables: expected cable numbers 1 to 8, got 9
 slack_cables: [1, 9]

@@ -1,3 +1,3 @@
-# expect: scenario: expected a mapping
+# expect: exit 2 scenario: expected a mapping
 - duration_s
 - 2.0

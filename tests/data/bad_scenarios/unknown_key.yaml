@@ -1,2 +1,2 @@
-# expect: scenario.durration_s: unknown key
+# expect: exit 2 scenario.durration_s: unknown key
 durration_s: 2.0

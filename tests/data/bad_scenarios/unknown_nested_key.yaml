@@ -1,3 +1,3 @@
-# expect: scenario.tca.kc: unknown key
+# expect: exit 2 scenario.tca.kc: unknown key
 tca:
   kc: 0.1

@@ -1,2 +1,2 @@
-# expect: scenario.ideal: expected true or false
+# expect: exit 2 scenario.ideal: expected true or false
 ideal: maybe

@@ -1,2 +1,2 @@
-# expect: scenario.slack_cables: expected a list
+# expect: exit 2 scenario.slack_cables: expected a list
 slack_cables: 1

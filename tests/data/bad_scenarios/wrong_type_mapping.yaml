@@ -1,2 +1,2 @@
-# expect: scenario.tca: expected a mapping
+# expect: exit 2 scenario.tca: expected a mapping
 tca: 3

@@ -1,2 +1,2 @@
-# expect: scenario.duration_s: expected a number
+# expect: exit 2 scenario.duration_s: expected a number
 duration_s: long

@@ -1,0 +1,10 @@
+<?xml version="1.0" encoding="utf-8"?>
+<!-- expect: exit 2 not well-formed XML (unclosed token -->
+<!DOCTYPE bodies_system SYSTEM "bodies.dtd">
+<bodies_system>
+  <links>
+    <link_rigid num="1" name="ACROBOT robot (IRTJV)">
+      <joint type="SPATIAL_EULER_XYZ" q_initial="0.5 0.5 0.5 0 0 0"/>
+      <physical>
+        <mass>1.0</mass>
+        <com_location>0.1645 0.177 0.149</com_locat

@@ -1,0 +1,2 @@
+# expect: exit 2 scenario.faults
+faults: {kind: cable_break}

@@ -1,0 +1,3 @@
+# expect: exit 2 faults[0].kind: expected one of
+faults:
+  - {kind: meteor_strike, t_start: 1.0}

@@ -1,0 +1,2 @@
+# expect: exit 2 robot: cannot read file
+name: ÿþ

@@ -1,0 +1,3 @@
+# expect: exit 2 camera.intrinsics.fx: expected 28 to 3.67e+04 px, a field of view of 1 to 170 deg over 640 px
+camera:
+  intrinsics: {fx: 1.0e+9, fy: 1.0e+9}

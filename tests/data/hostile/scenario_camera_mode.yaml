@@ -1,0 +1,2 @@
+# expect: exit 2 camera.mode: expected 'geometric' or 'rendered'
+camera: {mode: fisheye}

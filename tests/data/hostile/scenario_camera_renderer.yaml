@@ -1,0 +1,2 @@
+# expect: exit 2 camera.renderer: expected one of
+camera: {renderer: ospray}

@@ -1,0 +1,2 @@
+# expect: exit 2 control characters are not allowed
+experiment: [31mred

@@ -1,0 +1,2 @@
+# expect: exit 2 control_rate_hz: expected at most 1000 Hz
+control_rate_hz: 1000000.0

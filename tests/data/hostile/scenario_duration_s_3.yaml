@@ -1,0 +1,2 @@
+# expect: exit 2 duration_s: expected a positive number
+duration_s: -5.0

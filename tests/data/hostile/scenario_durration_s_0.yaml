@@ -1,0 +1,2 @@
+# expect: exit 2 scenario.durration_s: unknown key
+durration_s: 1.0

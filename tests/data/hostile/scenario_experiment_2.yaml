@@ -1,0 +1,2 @@
+# expect: exit 2 experiment: expected a name, not a path
+experiment: runs/E4

@@ -1,0 +1,3 @@
+# expect: exit 2 scenario: expected a mapping
+- 1
+- 2

@@ -1,0 +1,2 @@
+# expect: exit 2 pretension: expected 'maxmin' or 'tda'
+pretension: magic

@@ -1,0 +1,2 @@
+# expect: exit 2 robot: expected a YAML file or one of
+robot: E9

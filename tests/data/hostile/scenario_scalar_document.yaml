@@ -1,0 +1,2 @@
+# expect: exit 2 scenario: expected a mapping
+just a string

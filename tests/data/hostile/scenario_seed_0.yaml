@@ -1,0 +1,2 @@
+# expect: exit 2 seed: expected a whole number
+seed: 1.5

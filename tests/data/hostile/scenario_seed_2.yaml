@@ -1,0 +1,2 @@
+# expect: exit 2 seed: expected 0 to 2**32 - 1
+seed: 4294967296

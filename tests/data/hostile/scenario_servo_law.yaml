@@ -1,0 +1,2 @@
+# expect: exit 2 servo.law: expected one of
+servo: {law: magic}

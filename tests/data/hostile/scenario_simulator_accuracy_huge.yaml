@@ -1,0 +1,2 @@
+# expect: exit 2 simulator.accuracy: expected 1e-10 to 1
+simulator: {accuracy: 5.0}

@@ -1,0 +1,2 @@
+# expect: exit 2 slack_cables: expected cable numbers 1 to 8
+slack_cables: [9]

@@ -1,0 +1,3 @@
+# expect: exit 2 scenario: not valid YAML (while scanning
+camera:
+	mode: geometric

@@ -1,0 +1,2 @@
+# expect: exit 2 tca.k_c: expected a number ≥ 0
+tca: {k_c: -0.04}

@@ -1,0 +1,2 @@
+# expect: exit 2 tca.tau_threshold_N: expected below the cables' maximum tension
+tca: {tau_threshold_N: 1.0e+9}

@@ -1,0 +1,2 @@
+# expect: exit 2 sweep.name: expected a name, not a path
+name: /tmp/escaped

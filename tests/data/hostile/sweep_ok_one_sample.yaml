@@ -1,0 +1,3 @@
+# expect: exit 0
+name: one
+scenario: scenario_ok_short.yaml

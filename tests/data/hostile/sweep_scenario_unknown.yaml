@@ -1,0 +1,2 @@
+# expect: exit 2 scenario: experiment: expected one of
+scenario: E9
