@@ -457,6 +457,25 @@ def _metric_cell(ev: Evidence, name: str, label: str, field) -> str:
     return _fmt(value)
 
 
+def verdict_lines(rows: list[dict]) -> list[str]:
+    """What `cdpr-drake reproduce` prints of the findings (findings.json's
+    rows): the verdict counts, then each finding that DIFFERS with the
+    simulation's number."""
+    count = {v: sum(r["verdict"] == v for r in rows) for v in ("PASS", "DIFFERS")}
+    not_run = len(rows) - count["PASS"] - count["DIFFERS"]
+    lines = [
+        f"{count['PASS']} of {len(rows)} findings reproduced (PASS), "
+        f"{count['DIFFERS']} differ (DIFFERS)"
+        + (f", {not_run} not run" if not_run else "")
+    ]
+    lines += [
+        f"DIFFERS {r['section']}: {r['paper']}; simulation: {r['simulation']}"
+        for r in rows
+        if r["verdict"] == "DIFFERS"
+    ]
+    return lines
+
+
 def report_text(evidence: Evidence, rows: list[dict], metas: dict, settings: str):
     names = [e for e in EXPERIMENTS if e in evidence.summary]
     n_pass = sum(r["verdict"] == "PASS" for r in rows)

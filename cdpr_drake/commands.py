@@ -593,6 +593,12 @@ def reproduce(args) -> int:
         record=args.record,
     )
     print(f"reproduce: {len(summary)} runs -> {out / 'report.md'}")
+    findings = out / "findings.json"
+    if findings.exists():
+        from analysis.reproduce import verdict_lines
+
+        for line in verdict_lines(json.loads(findings.read_text())):
+            print(f"  {line}")
     return 0 if len(summary) == len(experiments) else 1
 
 

@@ -1,10 +1,12 @@
 """`cdpr-drake run` reports: it writes metrics.json beside the signals and
 prints, under its one-line outcome, when the run converged, the final
 pose-estimation error, the slack cables' recovery, the time with Π > 0 and
-the run directory's files."""
+the run directory's files. `reproduce` prints its verdict counts and each
+finding that differs."""
 
 import json
 
+from analysis.reproduce import verdict_lines
 from cdpr_drake.cli import main
 from cdpr_drake.commands import run_summary
 from cdpr_drake.simulation.metrics import compute_metrics
@@ -64,3 +66,26 @@ def test_a_failed_run_keeps_its_one_line_and_metrics(tmp_path, capsys):
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("E4: failed (the platform is")
     assert (out / "metrics.json").exists()
+
+
+def test_verdict_lines():
+    rows = [
+        {"section": "Fig. 6", "paper": "a", "simulation": "1 s", "verdict": "PASS"},
+        {"section": "Fig. 8", "paper": "b", "simulation": "2 cm", "verdict": "DIFFERS"},
+        {"section": "Fig. 9", "paper": "c", "simulation": "not run", "verdict": "n/a"},
+    ]
+    assert verdict_lines(rows) == [
+        "1 of 3 findings reproduced (PASS), 1 differ (DIFFERS), 1 not run",
+        "DIFFERS Fig. 8: b; simulation: 2 cm",
+    ]
+
+
+def test_reproduce_prints_the_verdicts(tmp_path, capsys):
+    args = ["reproduce", "--experiments", "E4", "--duration", "1", "--jobs", "1"]
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    rows = json.loads((tmp_path / "findings.json").read_text())
+    assert lines[0] == f"reproduce: 1 runs -> {tmp_path / 'report.md'}"
+    assert [line.strip() for line in lines[1:]] == verdict_lines(rows)
+    differs = [r for r in rows if r["verdict"] == "DIFFERS"]
+    assert len(lines) == 2 + len(differs) and differs
