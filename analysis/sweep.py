@@ -63,6 +63,7 @@ import sys
 import threading
 import time
 import traceback
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -160,10 +161,32 @@ def scenario_sha256(scenario) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def packaged_specs() -> list[str]:
+    """The names of the sweep specs that ship with the package
+    (analysis/sweeps/NAME.yaml)."""
+    folder = resources.files("analysis") / "sweeps"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def spec_path(name_or_path) -> Path:
+    """The file of a sweep spec: a path (a .yaml file, or any that exists)
+    as it is, else the packaged spec of that name (`e4_kc_slack`)."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists() or len(path.parts) > 1:
+        return path
+    packaged = resources.files("analysis") / "sweeps" / f"{path.name}.yaml"
+    if not packaged.is_file():
+        raise ConfigError(
+            f"spec: expected a sweep spec file or one of {packaged_specs()}, "
+            f"got {os.fspath(name_or_path)!r}"
+        )
+    return Path(str(packaged))
+
+
 def load_spec(path) -> SweepSpec:
-    """A sweep spec from YAML; bad input raises a one-line ConfigError that
-    names the field."""
-    path = Path(path)
+    """A sweep spec from a YAML file or a packaged spec's name (spec_path);
+    bad input raises a one-line ConfigError that names the field."""
+    path = spec_path(path)
     spec = load_yaml_file(SweepSpec, path, "sweep")
     plain_name(spec.name, "sweep.name")  # runs/sweeps/NAME by default
     base = Path(spec.scenario)

@@ -175,7 +175,9 @@ def add_all(sub) -> None:
     p = sub.add_parser(
         "sweep", help="a parameter grid or Monte-Carlo study in worker processes"
     )
-    p.add_argument("spec", help="sweep spec YAML (cdpr_drake/sweeps/*.yaml)")
+    p.add_argument(
+        "spec", help="a sweep spec YAML file, or a packaged spec's name (e4_kc_slack)"
+    )
     p.add_argument("--out", default=None, help="folder (runs/sweeps/NAME)")
     p.add_argument("--workers", type=int, default=None, help="local workers (cores)")
     p.add_argument(

@@ -1,4 +1,4 @@
-# An example sweep (cdpr-drake sweep cdpr_drake/sweeps/e4_kc_slack.yaml):
+# An example sweep (cdpr-drake sweep e4_kc_slack, the name of this file):
 # E4 with the TCA gain k_c and the slack on C1/C2 on a grid, each point with
 # 3 Monte-Carlo draws of the model errors (the scenario seed), 6 s runs.
 # 4 x 3 x 3 = 36 samples.
