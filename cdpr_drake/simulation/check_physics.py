@@ -8,8 +8,9 @@ check fails. Three checks, each with its number and its limit:
 - no cable pushes: every logged tension (at B_i, and at the winch where
   logged) is ≥ 0, to rounding;
 - static balance at rest: wherever the platform is at rest (slow, and its
-  velocity not changing), the cables' forces, recomputed by the plant's own
-  law at the logged state and lengths, hold its weight: the net force and
+  velocities not changing: no swing at its turning point), the cables'
+  forces, recomputed by the plant's own law at the logged state and
+  lengths, hold its weight: the net force and
   the net torque about the centre of mass are below BALANCE_FRACTION of
   m g (torques over m g times the platform's size);
 - the plant creates no energy: at every logged state, along the plant's own
@@ -36,10 +37,12 @@ from cdpr_drake.simulation.metrics import robot_from_meta
 from cdpr_drake.simulation.run_dir import read_run
 from cdpr_drake.systems.plant import CablePlant, pose_from_state
 
-# Rest: slower than these, with a velocity changing slower than REST_ACCEL.
+# Rest: slower than these, with velocities changing slower than the
+# accelerations below (finite differences of the logs).
 REST_SPEED_M_PER_S = 1e-3
 REST_RATE_RAD_PER_S = 1e-2
 REST_ACCEL_M_PER_S2 = 1e-2
+REST_ANGULAR_ACCEL_RAD_PER_S2 = 5e-2
 # Balance at rest, as a fraction of the platform's weight.
 BALANCE_FRACTION = 0.01
 # The energy's rate along the plant's motion at fixed lengths: the central
@@ -135,11 +138,15 @@ def check_balance(plant: CablePlant, t, x, lengths) -> Check:
     samples where the platform is at rest."""
     robot = plant.robot
     v, w = x[:, 10:13], x[:, 7:10]
-    accel = np.gradient(v, t, axis=0) if len(t) > 2 else np.zeros_like(v)
+    if len(t) > 2:
+        accel, alpha = np.gradient(v, t, axis=0), np.gradient(w, t, axis=0)
+    else:
+        accel, alpha = np.zeros_like(v), np.zeros_like(w)
     rest = (
         (np.linalg.norm(v, axis=1) < REST_SPEED_M_PER_S)
         & (np.linalg.norm(w, axis=1) < REST_RATE_RAD_PER_S)
         & (np.linalg.norm(accel, axis=1) < REST_ACCEL_M_PER_S2)
+        & (np.linalg.norm(alpha, axis=1) < REST_ANGULAR_ACCEL_RAD_PER_S2)
         & np.all(np.isfinite(x), axis=1)
     )
     weight = robot.mass * float(np.linalg.norm(plant.gravity_W))
