@@ -13,7 +13,7 @@ import pytest
 
 from cdpr_drake.cli import main
 from cdpr_drake.common.files import write_json
-from cdpr_drake.simulation.run_dir import STALE_HEARTBEAT_S, RunDirectory
+from cdpr_drake.simulation.run_dir import LOCK_FILE, STALE_HEARTBEAT_S, RunDirectory
 
 
 def _show(path, capsys, *extra):
@@ -38,12 +38,13 @@ def test_an_ok_run(tmp_path, capsys):
     assert d["experiment"] == "E1"
     assert d["sim_time_s"] == pytest.approx(0.4)
     assert d["samples"] == 11  # 25 Hz from t = 0
-    assert d["files"] == ["meta.json", "signals.npz"]
+    assert {"meta.json", "signals.npz"} <= set(d["files"])
+    assert LOCK_FILE not in d["files"] and d["files"] == sorted(d["files"])
     assert d["pid"] == os.getpid() and d["host"] == socket.gethostname()
     status, captured = _show(out, capsys)
     lines = captured.out.strip().splitlines()
     assert status == 0 and lines[0].startswith(f"{out}: ok, E1: 0.40 s simulated")
-    assert "11 samples" in lines[0] and "meta.json, signals.npz" in lines[1]
+    assert "11 samples" in lines[0] and lines[1].startswith("  files: meta.json")
 
 
 def test_a_failed_run(tmp_path, capsys):

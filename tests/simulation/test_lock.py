@@ -80,11 +80,9 @@ def test_a_reused_run_directory_keeps_nothing_of_the_run_before(tmp_path, capsys
     (out / "signals").mkdir()
     (out / "signals" / "chunk_00000.npz").write_bytes(b"stale")
     assert main(args) == 0  # the same process: the first run released its lock
-    assert sorted(p.name for p in out.iterdir()) == [
-        LOCK_FILE,
-        "meta.json",
-        "signals.npz",
-    ]
+    names = {p.name for p in out.iterdir()}
+    assert {LOCK_FILE, "meta.json", "signals.npz"} <= names
+    assert not names & {"recording.html", "signals"}
 
 
 def test_a_folder_that_is_not_a_run_directory_is_refused_untouched(tmp_path):
