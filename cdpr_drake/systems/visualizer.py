@@ -696,10 +696,17 @@ class CameraVideo(DiscreteLeafSystem):
       visible (1): 1.0 if the tag was found (FeatureExtraction's visible).
 
     Rate: a periodic publish every `period` seconds, `offset` seconds after
-    the exposures, so that it sees the frame and the detection of the same
-    tick. The video is written as it goes; `finish()` closes it and writes
-    the contact sheet. A sink like a logger: its frames live in this object,
-    not in the context, so use one CameraVideo per simulation.
+    the exposures, at FeatureExtraction's own update (its offset), which
+    adds no step to the integrator. A publish sees the state from before
+    the updates of its own instant. With offset 0 the frame and the
+    detection it reads are both the previous exposure's, and it is drawn at
+    once. With offset > 0 the frame is the exposure just taken but the
+    detection is still the previous frame's, so each frame is kept until
+    the next publish and drawn then with its own detection (one period
+    late; `finish` draws the last one without a detection). The video is
+    written as it goes; `finish()` closes it and writes the contact sheet.
+    A sink like a logger: its frames live in this object, not in the
+    context, so use one CameraVideo per simulation.
     """
 
     def __init__(
@@ -737,6 +744,10 @@ class CameraVideo(DiscreteLeafSystem):
         self._uv_desired = uv
         self._o_desired = self._pixel(X_CdT.translation())
         self._centre_path = []  # the detected tag centre, px
+        # With offset > 0, the frame whose detection comes at the next
+        # publish: (time, RGBA image).
+        self._delay = offset > 0.0
+        self._pending = None
         self._writer = None
         self._thumbs = []  # (time, image), decimated to ≤ 2 sheet_frames
         self._stride = 1
@@ -775,9 +786,10 @@ class CameraVideo(DiscreteLeafSystem):
             K[1, 1] * p_C[1] / p_C[2] + K[1, 2],
         )
 
-    def annotate(self, rgba: np.ndarray, X_CT, visible: bool, t: float) -> np.ndarray:
+    def annotate(self, rgba: np.ndarray, X_CT, visible, t: float) -> np.ndarray:
         """The annotated frame (BGR, uint8) of one RGBA image; a visible tag
-        also extends the centre path."""
+        also extends the centre path. `visible` None: the frame's detection
+        is not known (the run ended first)."""
         cv2 = self._cv2
         bgr = cv2.cvtColor(np.ascontiguousarray(rgba), cv2.COLOR_RGBA2BGR)
         green, red, yellow = (0, 200, 0), (0, 0, 255), (0, 220, 255)
@@ -800,19 +812,33 @@ class CameraVideo(DiscreteLeafSystem):
             cv2.polylines(
                 bgr, [pts(self._centre_path)], False, yellow, 1, cv2.LINE_AA, 4
             )
-        label = f"t = {t:5.2f} s" + ("" if visible else "  (tag not found)")
+        note = {None: "  (no detection: the run ended)", False: "  (tag not found)"}
+        label = f"t = {t:5.2f} s" + note.get(visible, "")
         cv2.putText(bgr, label, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, yellow, 1)
         return bgr
 
     def _on_frame(self, context):
-        t = context.get_time()
+        visible = self.visible_input.Eval(context)[0] > 0.5
+        X_CT = self.X_CT_input.Eval(context)
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            # The frame of the last publish, with the detection made from it.
+            self._write(*pending, X_CT, visible)
         image = self.rgb_image_input.Eval(context)
         if not image.data[::16, ::16, 3].any():
             # Never rendered (a hold's initial all-zero image): Initialize
             # publishes at t = 0 before the first exposure is taken.
             return EventStatus.DidNothing()
-        visible = self.visible_input.Eval(context)[0] > 0.5
-        bgr = self.annotate(image.data, self.X_CT_input.Eval(context), visible, t)
+        if self._delay:
+            self._pending = (context.get_time(), np.array(image.data))
+        else:
+            self._write(context.get_time(), image.data, X_CT, visible)
+        return EventStatus.Succeeded()
+
+    def _write(self, t: float, rgba: np.ndarray, X_CT, visible, sheet=True) -> None:
+        """Annotates one frame with its detection and adds it to the video
+        and (`sheet`) the contact sheet's candidates."""
+        bgr = self.annotate(rgba, X_CT, visible, t)
         if self._video_path is not None:
             if self._writer is None:
                 fourcc = self._cv2.VideoWriter_fourcc(*"mp4v")
@@ -821,6 +847,8 @@ class CameraVideo(DiscreteLeafSystem):
                 )
             self._writer.write(bgr)
         self.num_frames += 1
+        if not sheet:
+            return
         # Keep every stride-th frame; halve the kept ones when there are too
         # many, so a long run never holds more than 2 sheet_frames images.
         if self._count % self._stride == 0:
@@ -832,12 +860,16 @@ class CameraVideo(DiscreteLeafSystem):
                 self._thumbs = self._thumbs[::2]
                 self._stride *= 2
         self._count += 1
-        return EventStatus.Succeeded()
 
     def finish(self) -> dict:
         """Closes the video and writes the contact sheet. Returns the paths
         written, by kind ("video", "contact_sheet")."""
         written = {}
+        if self._pending is not None:
+            # Its detection came with no publish after it: in the video
+            # only, not on the sheet.
+            self._write(*self._pending, None, None, sheet=False)
+            self._pending = None
         if self._writer is not None:
             self._writer.release()
             self._writer = None
