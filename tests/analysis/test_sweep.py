@@ -125,9 +125,9 @@ def test_grid_rows_and_files(tiny):
     assert [r["name"] for r in table] == ["0000", "0001", "0002", "0003"]
     assert [(r["param:tca.k_c"], r["param:end.max_speed_m_per_s"]) for r in table] == [
         (0.02, 1.0),
-        (0.02, "1e-4"),
+        (0.02, 1e-4),
         (0.04, 1.0),
-        (0.04, "1e-4"),
+        (0.04, 1e-4),
     ]
     for name in ("summary.csv", "summary.json", "spec.yaml", "sweep.json"):
         assert (out / name).exists()
