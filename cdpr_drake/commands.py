@@ -203,6 +203,31 @@ def add_all(sub) -> None:
     p.set_defaults(func=show)
 
     p = sub.add_parser(
+        "export",
+        help="write a run as ROS 2 messages (MCAP) for Foxglove, PlotJuggler, ros2 bag",
+    )
+    p.add_argument("run_dir", help="the run directory (finished or killed)")
+    p.add_argument(
+        "--mcap",
+        action="store_true",
+        help="an MCAP file of ROS 2 messages (the one format, so the default)",
+    )
+    p.add_argument("--out", default=None, help="the file (RUN_DIR/run.mcap)")
+    p.set_defaults(func=export)
+
+    p = sub.add_parser(
+        "check", help="validate a scenario, robot, fault list or sweep spec, no run"
+    )
+    p.add_argument("file", help="a YAML file (a CASPR model: its folder or XML)")
+    p.add_argument(
+        "--kind",
+        choices=["scenario", "tracking", "robot", "faults", "sweep", "caspr"],
+        default=None,
+        help="what the file is (read from its content if not given)",
+    )
+    p.set_defaults(func=check)
+
+    p = sub.add_parser(
         "check-physics",
         help="check a run's physics: balance at rest, no pushing, no energy made",
     )
@@ -313,6 +338,25 @@ def sweep(args) -> int:
         return EXIT_STATUS[name]
     n_ok = sum(r["status"] == "ok" for r in table)
     print(f"sweep {spec.name}: {n_ok} of {len(table)} ok -> {out / 'summary.csv'}")
+    return 0
+
+
+def export(args) -> int:
+    from cdpr_drake.simulation.export import export_mcap
+
+    done = export_mcap(Path(args.run_dir), args.out)
+    print(
+        f"export: {sum(done.counts.values())} messages on {len(done.counts)} "
+        f"topics -> {done.path}"
+    )
+    return 0
+
+
+def check(args) -> int:
+    from analysis.check import KIND_NAMES, check_file
+
+    kind, summary = check_file(Path(args.file), args.kind)
+    print(f"check: {args.file}: a valid {KIND_NAMES[kind]} ({summary})")
     return 0
 
 
