@@ -269,10 +269,14 @@ class Watchdog:
     below every run of the project, rendered camera included (`make bench`
     measures how far), so it fires only on a run that would take days:
     stiff cables, a tiny step or huge rates. A run paced on purpose is not
-    watched."""
+    watched, and neither is one that is slow for want of the CPU: the run
+    must also simulate less than the floor per second of its own CPU time,
+    having had at least `min_cpu_s` of it in the window, so that a process
+    suspended (Ctrl-Z, a laptop asleep) or starved by others is not failed."""
 
     min_real_time_factor: float = 0.01
     window_s: float = 30.0
+    min_cpu_s: float = 1.0
 
     def cause(self, dt_sim: float, steps: int, events: int) -> str:
         """The likely cause of a slow window in which the integrator took
@@ -336,7 +340,9 @@ class LoopMonitor:
         self.wall0 = time.perf_counter()
         self.t0 = self.simulator.get_context().get_time()
         self.next_stream = self.wall0 + self.period
-        self.window = collections.deque([(self.wall0, self.t0, *self._counts())])
+        self.window = collections.deque(
+            [(self.wall0, self.t0, time.process_time(), *self._counts())]
+        )
 
     def stream(self, root_context) -> None:
         """Writes what the sink has new, and the heartbeat."""
@@ -380,17 +386,17 @@ class LoopMonitor:
     def _watch(self, t: float, now: float) -> str | None:
         w = self.watchdog
         window = self.window
-        window.append((now, t, *self._counts()))
+        window.append((now, t, time.process_time(), *self._counts()))
         while len(window) > 2 and window[1][0] <= now - w.window_s:
             window.popleft()
-        wall_then, t_then, steps_then, events_then = window[0]
-        wall = now - wall_then
-        if wall < w.window_s:
+        wall_then, t_then, cpu_then, steps_then, events_then = window[0]
+        wall, cpu, dt = now - wall_then, window[-1][2] - cpu_then, t - t_then
+        if wall < w.window_s or cpu < w.min_cpu_s:
             return None
-        rate = (t - t_then) / wall
-        if rate >= w.min_real_time_factor:
+        rate = dt / wall
+        if rate >= w.min_real_time_factor or dt / cpu >= w.min_real_time_factor:
             return None
-        steps, events = window[-1][2] - steps_then, window[-1][3] - events_then
+        steps, events = window[-1][3] - steps_then, window[-1][4] - events_then
         return (
             f"too slow: {t - t_then:.3g} s simulated in the last {wall:.0f} s of "
             f"wall time ({rate:.2g}x real time, below the watchdog's floor of "

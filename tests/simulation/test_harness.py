@@ -4,6 +4,7 @@ from a block, SIGINT, SIGTERM) gives its Outcome, closes the sink once with
 the signals ignored, takes the steps of the way out in order, and, into a
 run directory, ends meta.json with the outcome."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -275,16 +276,22 @@ def test_exit_status():
 
 
 class Sleeper(LeafSystem):
-    """A block that sleeps `delay` s of wall time in a publish event every
-    `period` s of simulated time: a run slower than real time."""
+    """A block that takes `delay` s of wall time in a publish event every
+    `period` s of simulated time, asleep or (`busy`) computing: a run slower
+    than real time, for want of the CPU or using it."""
 
-    def __init__(self, period, delay):
+    def __init__(self, period, delay, busy=False):
         super().__init__()
-        self.delay = delay
+        self.delay, self.busy = delay, busy
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
 
     def _publish(self, context):
-        time.sleep(self.delay)
+        if not self.busy:
+            time.sleep(self.delay)
+            return EventStatus.Succeeded()
+        end = time.process_time() + self.delay
+        while time.process_time() < end:
+            pass
         return EventStatus.Succeeded()
 
 
@@ -300,13 +307,13 @@ class Streamed(Recorder):
         self.samples = len(self.streamed)
 
 
-def _slow_setup(duration, period, delay, rate=0.0, **kw):
+def _slow_setup(duration, period, delay, rate=0.0, busy=False, **kw):
     """x' = 1 with a Sleeper, in fixed steps of 0.01 s; `rate` paces it."""
     b = DiagramBuilder()
     one = b.AddSystem(ConstantVectorSource([1.0]))
     integrator = b.AddSystem(Integrator(1))
     b.Connect(one.get_output_port(), integrator.get_input_port())
-    b.AddSystem(Sleeper(period, delay))
+    b.AddSystem(Sleeper(period, delay, busy))
     simulator = Simulator(b.Build())
     ApplySimulatorConfig(
         SimulatorConfig(
@@ -319,15 +326,16 @@ def _slow_setup(duration, period, delay, rate=0.0, **kw):
     return RunSetup(simulator, duration, "test", sink=Streamed(integrator), **kw)
 
 
+# A floor of 1000x real time over 0.3 s of wall time (and 0.02 s of CPU, a
+# share of the CPU any busy machine gives), which the slow runs here, at
+# most 10x, are under.
+FLOOR = Watchdog(min_real_time_factor=1000.0, window_s=0.3, min_cpu_s=0.02)
+
+
 def test_the_watchdog_fails_a_run_below_its_floor_with_the_likely_cause():
-    # About 10x real time (1 ms of sleep per 10 ms simulated), under a floor
-    # of 1000x over 0.3 s of wall time.
+    # 1 ms of CPU per 10 ms simulated: 10x real time at most.
     setup = _slow_setup(
-        100.0,
-        0.01,
-        0.001,
-        watchdog=Watchdog(min_real_time_factor=1000.0, window_s=0.3),
-        stream_period_s=0.05,
+        100.0, 0.01, 0.001, busy=True, watchdog=FLOOR, stream_period_s=0.05
     )
     outcome, _ = simulate_to_outcome(setup)
     assert outcome.status == "failed" and outcome.error is None
@@ -338,9 +346,17 @@ def test_the_watchdog_fails_a_run_below_its_floor_with_the_likely_cause():
     assert outcome.wall_time_s >= 0.3
 
 
+def test_the_watchdog_spares_a_run_slow_for_want_of_the_cpu():
+    # 2x real time, asleep: as if suspended, or starved by other processes.
+    floor = dataclasses.replace(FLOOR, min_cpu_s=0.1)
+    setup = _slow_setup(1.0, 0.01, 0.005, watchdog=floor, stream_period_s=0.05)
+    outcome, _ = simulate_to_outcome(setup)
+    assert outcome.status == "ok"
+    assert outcome.wall_time_s >= 0.3 and outcome.cpu_time_s < 0.1
+
+
 def test_no_watchdog_for_a_paced_run_and_the_same_signals():
-    floor = Watchdog(min_real_time_factor=1000.0, window_s=0.2)
-    paced = _slow_setup(0.5, 0.1, 0.0, rate=1.0, watchdog=floor, stream_period_s=0.1)
+    paced = _slow_setup(0.5, 0.1, 0.0, rate=1.0, watchdog=FLOOR, stream_period_s=0.1)
     outcome, signals = simulate_to_outcome(paced)
     assert outcome.status == "ok"
     assert outcome.wall_time_s >= 0.5  # paced at real time
@@ -388,3 +404,17 @@ def test_the_sink_streams_about_once_a_period_of_wall_time():
 )
 def test_the_watchdog_names_the_likely_cause(dt_sim, steps, events, cause):
     assert cause in Watchdog().cause(dt_sim, steps, events)
+
+
+def test_the_watchdog_names_tiny_steps_on_a_real_run():
+    from cdpr_drake.model.scenario import load_scenario
+    from cdpr_drake.simulation.closed_loop import setup_run
+
+    setup, _ = setup_run(load_scenario("E4", ["record=false"]))
+    # A step no cable needs: E4 then goes far below the test's floor.
+    setup.simulator.get_mutable_integrator().set_maximum_step_size(1.0e-6)
+    setup.watchdog = Watchdog(min_real_time_factor=1000.0, window_s=1.0, min_cpu_s=0.05)
+    outcome, signals = simulate_to_outcome(setup)
+    assert outcome.status == "failed" and outcome.error is None
+    assert "likely cause: integrator steps of " in outcome.failure
+    assert "EA, damping" in outcome.failure and len(signals["t"]) >= 1
