@@ -207,9 +207,15 @@ def add_closed_loop(
         seed=scenario.seed,
         ideal=scenario.ideal,
         faults=scenario.faults,
+        room_period=scenario.control_period,
     )
     camera = add_camera(
-        builder, scenario, models, robot.plant.X_WP_output, out_dir=out_dir
+        builder,
+        scenario,
+        models,
+        robot.plant.X_WP_output,
+        out_dir=out_dir,
+        V_WP_W=robot.plant.V_WP_W_output,
     )
     servo = add_servo_loop(
         builder, scenario, models, camera.feature_extraction, s_desired=s_star, law=law
@@ -280,7 +286,9 @@ SIGNALS = {
     "X_WP": ("the platform's pose in W (RigidTransform)", "m"),
     "V_WP_W": ("the platform's spatial velocity [ω; v] in W", "rad/s, m/s"),
     "state": ("the plant state [q_WP (w, x, y, z); p_WP; ω_WP_W; v_WP_W]", "SI"),
-    "tension_true": ("the cable tensions τ", "N"),
+    "tension_true": ("the cable tensions τ at the anchor points B_i", "N"),
+    "tension_winch": ("the tensions at the winch's end (heavy cables)", "N"),
+    "interference": ("the clearances of the room's pairs (RoomMonitor)", "m"),
     "tension_measured": ("the readings the controller gets (faults in)", "N"),
     "cable_length": ("the unstretched cable lengths l of the winches", "m"),
     "cable_velocity": ("the winches' cable velocities l̇", "m/s"),
@@ -318,6 +326,7 @@ LOGGED_SIGNALS = (
     "cable_velocity_vs",
     "cable_velocity_tca",
     "tension_true",
+    "tension_winch",
     "tension_measured",
     "state",
     "p_WP_hat",
@@ -331,6 +340,7 @@ LOGGED_SIGNALS = (
     "features_ibvs",
     "corner_depths",
     "features_pbvs",
+    "interference",
 )
 
 
@@ -369,6 +379,12 @@ def signal_ports(
     }
     if tension.tda is not None:
         ports["tension_desired"] = tension.tda.tension_desired_output
+    # Only where they tell something: a heavy cable's two ends differ, and
+    # the paper's robot keeps E1-E6's signals as they were.
+    if plant.robot.has_sag:
+        ports["tension_winch"] = plant.tension_winch_output
+    if robot.room is not None and not plant.robot.is_ideal:
+        ports["interference"] = robot.room.interference_output
     for name in LAW_SIGNALS:
         if features.HasOutputPort(name):
             ports[name] = features.GetOutputPort(name)

@@ -55,6 +55,7 @@ from cdpr_drake.systems.faults import (
 )
 from cdpr_drake.systems.feature_extraction import FeatureExtraction
 from cdpr_drake.systems.plant import CablePlant
+from cdpr_drake.systems.room import RoomMonitor
 from cdpr_drake.systems.sensors import TensionSensors
 from cdpr_drake.systems.tca import TensionCorrection
 from cdpr_drake.systems.tda import TdaLengthCorrection, TensionDistribution
@@ -147,6 +148,8 @@ class CableRobot:
     tension_measured_output: OutputPort
     # The fault systems added, by place ("sensor", "winch", "cable").
     faults: dict
+    # The room's checks (floor, frame, interference), if asked for.
+    room: RoomMonitor | None = None
 
 
 def add_cable_robot(
@@ -158,6 +161,7 @@ def add_cable_robot(
     seed: int = 0,
     ideal: bool = False,
     faults=(),
+    room_period: float | None = None,
 ) -> CableRobot:
     """Adds the robot of Fig. 4: "CablePlant" (the platform on its cables),
     "Winches" (starting at `initial_lengths`) feeding it the cable lengths,
@@ -176,7 +180,9 @@ def add_cable_robot(
         "TensionSensors",
         TensionSensors.from_robot(robot, period=sensor_period, seed=seed, ideal=ideal),
     )
-    builder.Connect(plant.tension_output, sensors.tension_true_input)
+    # The sensors read the tension at their end of the cable (near B_i, or at
+    # the winch: robot.tension_sensor.location).
+    builder.Connect(plant.tension_sensed_output, sensors.tension_true_input)
     inserted = {}
     (tension_measured,), inserted["sensor"] = insert_faults(
         builder, "sensor", faults, sensors.tension_measured_output
@@ -188,6 +194,10 @@ def add_cable_robot(
         builder, "cable", faults, add_cable_length_feed(builder, winches)
     )
     builder.Connect(lengths, plant.cable_length_input)
+    room = None
+    if room_period is not None:
+        room = builder.AddNamedSystem("RoomMonitor", RoomMonitor(robot, room_period))
+        builder.Connect(plant.X_WP_output, room.X_WP_input)
     return CableRobot(
         plant=plant,
         winches=winches,
@@ -195,6 +205,7 @@ def add_cable_robot(
         cable_velocity_command_input=command,
         tension_measured_output=tension_measured,
         faults={k: v for k, v in inserted.items() if v is not None},
+        room=room,
     )
 
 
@@ -284,6 +295,7 @@ def add_camera(
     X_WP: OutputPort,
     *,
     out_dir=None,
+    V_WP_W: OutputPort | None = None,
 ) -> CameraParts:
     """Adds the scenario's camera on the platform of pose X_WP, its faults
     and the FeatureExtraction (add_feature_extraction). camera.mode
@@ -310,8 +322,12 @@ def add_camera(
                 offset=scenario.latency_s / 2,
             )
         return parts
-    camera = builder.AddNamedSystem("Camera", GeometricCamera(true_camera))
+    camera = builder.AddNamedSystem(
+        "Camera", GeometricCamera(true_camera, lens=models.true_camera_lens)
+    )
     builder.Connect(X_WP, camera.X_WP_input)
+    if camera.V_WP_W_input is not None:  # latency jitter: the twist too
+        builder.Connect(V_WP_W, camera.V_WP_W_input)
     parts = add_feature_extraction(
         builder, scenario, models, camera.corners_output, camera.visible_output
     )

@@ -18,6 +18,7 @@ from cdpr_drake.assembly.plant_demo import (
 )
 from cdpr_drake.model.camera import pose_config
 from cdpr_drake.model.kinematics import GRAVITY_W
+from cdpr_drake.model.cables import homed
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.model.scenario import load_robot_checked
 from cdpr_drake.model.statics import Statics
@@ -123,7 +124,9 @@ def run(config: PlantDemoConfig, out, meshcat=None) -> RunDirectory:
     included, is refused (ConfigError) before the directory is made."""
     robot = load_robot_checked(config.robot)
     config.validate(robot)
-    start = plant_demo_start(robot, config)
+    start = plant_demo_start(robot.nominal(), config)
+    if not robot.is_ideal:  # the robot as built, homed at the demo's start
+        robot = homed(robot, start.X_WP, start.tensions, start.lengths)
     profile = length_profile(robot, start, config.profile_config(robot))
     meta = start_meta(start, config.requested_pose(robot))
 
