@@ -54,7 +54,8 @@ def test_notebook_executes_and_shows_its_figures(
     code = [c for c in nb.cells if c.cell_type == "code"]
     figure_cells = [c for c in code if "figure" in c.metadata.get("tags", [])]
     untagged = [c.source for c in code if DRAWS.search(c.source)]
-    assert figure_cells and all(c in figure_cells for c in code if c.source in untagged)
+    untagged = [c for c in untagged if c not in [f.source for f in figure_cells]]
+    assert figure_cells and not untagged, untagged
     client = NotebookClient(
         nb,
         kernel_name="python3",
