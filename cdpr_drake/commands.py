@@ -14,6 +14,10 @@ from cdpr_drake.common.errors import ConfigError
 matplotlib.use("Agg")
 
 
+# --resolution's bound: 100³ = 1e6 LPs is about an hour on this machine.
+MAX_WORKSPACE_RESOLUTION = 100
+
+
 def add_all(sub) -> None:
     p = sub.add_parser(
         "plant-demo",
@@ -549,6 +553,12 @@ def workspace(args) -> int:
     force = _triple(args.force, "--force") if args.force else [0.0] * 3
     torque = _triple(args.torque, "--torque") if args.torque else [0.0] * 3
     wrenches = wrench_box(force, torque)
+    if not 2 <= args.resolution <= MAX_WORKSPACE_RESOLUTION:
+        # The grid has resolution³ cells, one LP each.
+        raise ConfigError(
+            f"--resolution: expected 2 to {MAX_WORKSPACE_RESOLUTION} cells per "
+            f"axis, got {args.resolution}"
+        )
     ws = trace_workspace(
         robot, rotations, args.tau_min, args.tau_max, args.resolution, None, wrenches
     )

@@ -38,6 +38,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from cdpr_drake.assembly.parts import add_cable_robot, add_loggers, export_outputs
 from cdpr_drake.common.errors import ConfigError, positive_number, random_seed
+from cdpr_drake.model import limits
 from cdpr_drake.model.camera import PoseConfig
 from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg, pretensioned_lengths
 from cdpr_drake.model.robot import DemoProfileConfig, Robot
@@ -236,6 +237,19 @@ class PlantDemoConfig:
         positive_number(self.duration_s, "duration_s")
         positive_number(self.log_rate_hz, "log_rate_hz")
         positive_number(self.sensor_rate_hz, "sensor_rate_hz")
+        # The same bounds as a scenario's, for the same reasons (model.limits).
+        limits.at_most(
+            self.duration_s, limits.MAX_DURATION_S, "duration_s", "s", "a day-long cap"
+        )
+        limits.rate_at_most(
+            self.log_rate_hz, limits.MAX_LOG_RATE_HZ, "log_rate_hz", "the logs' bound"
+        )
+        limits.rate_at_most(
+            self.sensor_rate_hz,
+            limits.MAX_CONTROL_RATE_HZ,
+            "sensor_rate_hz",
+            "one Python update a period",
+        )
         random_seed(self.seed, "seed")
         if self.initial_pose is not None:
             self.initial_pose.validate("initial_pose")

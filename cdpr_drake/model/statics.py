@@ -241,6 +241,12 @@ def hold_platform(
             f"{field}: cable {i + 1}'s anchor point is at its exit point there; "
             "expected a cable of non-zero length"
         )
+    if tau_min >= robot.max_tension:
+        raise ConfigError(
+            f"{field}: the pretension of {tau_min:g} N is not below the cables' "
+            f"limit of {robot.max_tension:g} N (robot max_tension_N); expected a "
+            "robot whose cables can take it"
+        )
     tau = static_tensions(robot, X_WP, tau_min=tau_min)
     if tau is not None:
         return Statics(X_WP, unstretched_lengths(robot, X_WP, tau), tau, MAXMIN)
