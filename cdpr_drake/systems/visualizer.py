@@ -604,7 +604,9 @@ class CdprVisualizer(DiscreteLeafSystem):
                 for v, path in enumerate(paths):
                     mc.SetProperty(path, "visible", v == digit, t)
             else:
-                mc.SetProperty(paths[last], "visible", False, t)
+                # A blank place (None) has no quad to hide or show.
+                if last is not None:
+                    mc.SetProperty(paths[last], "visible", False, t)
                 if digit is not None:
                     mc.SetProperty(paths[digit], "visible", True, t)
             self._digits[k] = digit

@@ -290,6 +290,43 @@ def test_make_meshcat_says_nothing():
     assert out.stdout.split()[-1] == "20"
 
 
+def test_the_readout_through_ten_seconds(meshcat):
+    # 9.96 s to 10.00 s: a blank place takes a digit, the others go to 0.
+    from pydrake.systems.analysis import Simulator
+
+    robot = load_robot()
+    builder = DiagramBuilder()
+    pose = builder.AddSystem(ConstantValueSource(_value(initial_pose())))
+    tension = builder.AddSystem(ConstantVectorSource(np.full(robot.num_cables, 5.0)))
+    visualizer = add_visualizer(
+        builder,
+        meshcat,
+        robot,
+        pose.get_output_port(),
+        tension.get_output_port(),
+        publish_period=0.04,
+        prefix="clock",
+    )
+    simulator = Simulator(builder.Build())
+    simulator.get_mutable_context().SetTime(9.9)
+
+    def digits():
+        out = []
+        for place in visualizer.digit_paths:
+            on = [
+                v
+                for v, path in enumerate(place)
+                if packed(meshcat, "Property", path, "visible")["value"]
+            ]
+            out.append(on)
+        return out
+
+    simulator.AdvanceTo(9.97)
+    assert digits() == [[], [], [], [9], [9], [6]]
+    simulator.AdvanceTo(10.0)
+    assert digits() == [[], [], [1], [0], [0], [0]]
+
+
 def test_add_visualizer_wires_the_ports(meshcat):
     robot = load_robot()
     builder = DiagramBuilder()
