@@ -431,11 +431,6 @@ def export_mcap(run_dir, out=None) -> Export:
     return Export(out, counts)
 
 
-def describe_export(export: Export) -> str:
-    """One line per topic: its messages."""
-    return "\n".join(f"  {topic}: {n}" for topic, n in sorted(export.counts.items()))
-
-
 def read_counts(path) -> dict:
     """{topic: messages} from an MCAP file's summary (no decoding)."""
     from mcap.reader import make_reader
