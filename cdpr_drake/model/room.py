@@ -139,11 +139,14 @@ def clearances(robot: Robot, X_WP: RigidTransform, p_WC=None, which=None) -> np.
     return np.array(out)
 
 
-def interfering(robot: Robot, room: Room, values) -> list[tuple[str, float]]:
-    """(the pair's name, its clearance) of each pair closer than the room's
-    clearance: "C1-C3", "C2-platform"."""
+def interfering(
+    robot: Robot, room: Room, values, which=None
+) -> list[tuple[str, float]]:
+    """(the pair's name, its clearance) of each pair of `pairs(robot)` (or
+    `which`, the same pairs computed once) closer than the room's clearance:
+    "C1-C3", "C2-platform"."""
     found = []
-    for (kind, i, j), d in zip(pairs(robot), values, strict=True):
+    for (kind, i, j), d in zip(which or pairs(robot), values, strict=True):
         limit = room.cable_clearance_m if kind == "cable" else room.platform_clearance_m
         if math.isfinite(d) and (d < limit or (kind == "platform" and d <= limit)):
             name = f"C{i + 1}-C{j + 1}" if kind == "cable" else f"C{i + 1}-platform"

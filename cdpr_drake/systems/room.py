@@ -72,8 +72,9 @@ class RoomMonitor(DiscreteLeafSystem):
             raise RoomCollision(self.failure)
         values = clearances(self.robot, X_WP, which=self.pairs)
         discrete_state.get_mutable_vector(self._state).SetFromVector(values)
-        now = {name for name, _ in self.interfering(values)}
-        for name, d in self.interfering(values):
+        found = self.interfering(values)
+        now = {name for name, _ in found}
+        for name, d in found:
             if name not in self._active:
                 self.warnings.append(
                     f"t = {context.get_time():.2f} s: {name} {1e3 * d:.1f} mm apart"
@@ -83,4 +84,4 @@ class RoomMonitor(DiscreteLeafSystem):
 
     def interfering(self, values) -> list[tuple[str, float]]:
         """(name, clearance) of the pairs under the room's clearances."""
-        return interfering(self.robot, self.room, values)
+        return interfering(self.robot, self.room, values, which=self.pairs)
