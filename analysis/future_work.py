@@ -818,9 +818,7 @@ def evaluate_findings(r: Runs) -> list[dict]:
 
 def write_figures(r: Runs, out_dir) -> list[Path]:
     """One PNG per study that has runs."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    # No backend chosen here: the command line picks Agg, a notebook its own.
     import matplotlib.pyplot as plt
 
     out_dir = Path(out_dir)

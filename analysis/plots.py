@@ -3,10 +3,7 @@ and is written as PNG and SVG next to the run's logs."""
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only; never needs a display
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 import numpy as np  # noqa: E402
 
 from cdpr_drake.simulation.run_dir import read_run

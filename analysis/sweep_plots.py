@@ -6,10 +6,7 @@ the samples that share it (Monte-Carlo draws, the remaining axes)."""
 from collections import defaultdict
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 import numpy as np  # noqa: E402
 
 PANELS = (

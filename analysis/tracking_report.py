@@ -5,10 +5,7 @@ the tracking error, one line per run (e.g. VS and VS + TCA)."""
 import json
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 
 def read_laps(run_dir) -> list[dict]:
