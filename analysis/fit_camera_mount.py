@@ -53,7 +53,7 @@ from cdpr_drake.model.features import (
 )
 from cdpr_drake.model.kinematics import pose_from_xyz_rxyz_deg, xyz_rxyz_deg_from_pose
 
-# Paper Sec. IV (docs/design.md, section 4).
+# Paper Sec. IV (docs/notes.md, section 4).
 X_WP0 = pose_from_xyz_rxyz_deg([0.202, 0.118, 0.268], [-18, 10, 4])
 X_WPd = pose_from_xyz_rxyz_deg([-0.11, -0.20, 0.366], [13, -20, 33])
 X_CT0 = pose_from_xyz_rxyz_deg([0.1, -0.05, 0.26], [165, 10, 179])

@@ -3,7 +3,7 @@ run directory (meta.json + signals.npz) as the paper computed its stability
 analysis (Sec. IV-C): nothing here reruns the simulation.
 
 `stability_offline` is Π of eq. 10 with the slack rows removed
-(docs/design.md, section 3) in two variants: "monitor", the online
+(docs/notes.md, section 3) in two variants: "monitor", the online
 StabilityMonitor recomputed from the logs (the one in a run's metrics.json,
 cdpr_drake.simulation.metrics), and "paper", the quantities Sec. IV-C lists.
 It also reads logs older than the logged depth and θu, which it recovers

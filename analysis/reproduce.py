@@ -1,5 +1,5 @@
 """Reproduce the paper's experiments E1–E6 (Zake et al. 2021, Sec. IV-B/C)
-and compare the simulation with what the paper measured (docs/design.md, section 5).
+and compare the simulation with what the paper measured (docs/notes.md, section 5).
 
 `reproduce(out)` runs E1–E6 in parallel over the cores (closed_loop.run,
 geometric camera by default, no Meshcat recording unless record), then

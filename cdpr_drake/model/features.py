@@ -1,6 +1,6 @@
 """The 2½D visual features, their interaction matrix and its inverse.
 
-Feature vector (paper Sec. II, docs/design.md, section 3):
+Feature vector (paper Sec. II, docs/notes.md, section 3):
 
     s = [p_CdC (3), x_o, y_o, θu_z]
 

@@ -1,6 +1,6 @@
 """Cable kinematics and statics of a CDPR, as plain functions.
 
-Conventions (docs/design.md, section 2):
+Conventions (docs/notes.md, section 2):
 - Cable i runs from the exit point A_i (fixed in W) to the anchor B_i (fixed in
   P). u_i is the unit vector from A_i to B_i; positive l̇ lengthens a cable.
 - Twists are Drake spatial velocities [ω; v]. The paper's eq. 6 writes the

@@ -1,7 +1,7 @@
 """Holding the platform at rest on any number of cables: where it can be held
 near a requested pose, with which tensions and unstretched lengths.
 
-Two cases (docs/design.md, section 3 for the cable law):
+Two cases (docs/notes.md, section 3 for the cable law):
 
 - **Max-min.** If some tensions τ ∈ [τ_min, τ_max] balance gravity at the
   requested pose X_WP (W τ = −w_g, six equations), the platform starts

@@ -16,9 +16,9 @@ from cdpr_drake.assembly.plant_demo import (
     make_plant_only_diagram,
     plant_demo_start,
 )
+from cdpr_drake.model.cables import homed
 from cdpr_drake.model.camera import pose_config
 from cdpr_drake.model.kinematics import GRAVITY_W
-from cdpr_drake.model.cables import homed
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.model.scenario import load_robot_checked
 from cdpr_drake.model.statics import Statics

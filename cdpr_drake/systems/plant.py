@@ -1,6 +1,6 @@
 """CablePlant: the platform as a free rigid body hanging from unilateral cables.
 
-The cable law (docs/design.md, section 3): cables are massless, pulleys are
+The cable law (docs/notes.md, section 3): cables are massless, pulleys are
 points. With d_i = |A_i B_i| and unstretched length l_i,
 
     τ_i = max(0, (EA_i / l_i)(d_i − l_i) + c_i ḋ_i)   if d_i > l_i,  else 0.

@@ -1,7 +1,7 @@
 """The tension sensors: true cable tensions in, measured tensions out.
 
 Paper Fig. 4, block "TensionSensors"; the sensors are near the anchors B_i,
-with the range, accuracy and repeatability of docs/design.md, section 4. A
+with the range, accuracy and repeatability of docs/notes.md, section 4. A
 robot may put them at the winch instead (robot.tension_sensor.location):
 the two ends differ on a heavy cable by its weight, and the sensors then
 read CablePlant's tension_sensed (its tension at B_i or at the winch, as the

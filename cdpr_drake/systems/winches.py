@@ -1,8 +1,8 @@
 """The winches: commanded cable velocities in, unstretched cable lengths out.
 
 Paper Fig. 4, block "Winches". Each winch rolls its cable in or out at the
-commanded rate; the unstretched length l_i is what the cable law (docs/design.md,
-section 3) uses. Positive l̇ lengthens a cable (docs/design.md, section 2).
+commanded rate; the unstretched length l_i is what the cable law (docs/notes.md,
+section 3) uses. Positive l̇ lengthens a cable (docs/notes.md, section 2).
 """
 
 import numpy as np

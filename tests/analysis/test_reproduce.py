@@ -1,5 +1,5 @@
 """`cdpr-drake reproduce` end to end on the default E1-E6, and the paper's
-findings (Sec. IV-B/C, docs/design.md, section 5) as validation tests on those runs.
+findings (Sec. IV-B/C, docs/notes.md, section 5) as validation tests on those runs.
 
 One full reproduce (six 10 s runs, two at a time) serves every test here:
 it is the command users run, and the findings need the whole trajectories.

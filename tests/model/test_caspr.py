@@ -238,7 +238,7 @@ def test_a_set_with_some_pulleys_gives_the_others_point_pulleys():
 
 
 def test_acrobot_import_and_the_default_robot_by_shift_and_scale():
-    """docs/design.md, section 4: the default robot's exit points are CASPR's
+    """docs/notes.md, section 4: the default robot's exit points are CASPR's
     shifted by −0.5675 m in x and y; its anchors are CASPR's centred on their
     bounding box and scaled per axis to the 0.18 × 0.17 × 0.07 m platform,
     written to 4 decimals."""

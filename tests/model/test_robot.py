@@ -44,7 +44,7 @@ def _holding_sets(robot, X):
 
 
 def test_geometry_gives_the_papers_slack_transfer():
-    """docs/design.md, section 4: cables 3–8 alone hold the platform at the initial
+    """docs/notes.md, section 4: cables 3–8 alone hold the platform at the initial
     pose, and at the desired pose every holding six-cable set contains C1 and
     C2, one of them {1,2,3,4,7,8} leaving out C5 and C6."""
     robot = load_robot()

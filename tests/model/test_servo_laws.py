@@ -30,7 +30,7 @@ from cdpr_drake.model.robot import load_robot
 from cdpr_drake.model.stability import stability_batch
 from cdpr_drake.model.tag import tag_corners_T
 
-# The paper's initial and desired tag poses in the camera (docs/design.md, section 4).
+# The paper's initial and desired tag poses in the camera (docs/notes.md, section 4).
 X_CT0 = pose_from_xyz_rxyz_deg([0.1, -0.05, 0.26], [165, 10, 179])
 X_CdT = pose_from_xyz_rxyz_deg([-0.14, 0.115, 0.35], [178, -20, 147])
 P_TQ = tag_corners_T(0.08)

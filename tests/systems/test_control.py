@@ -37,7 +37,7 @@ from cdpr_drake.systems.control import (
 
 PERIOD = 0.04  # 25 Hz
 LAMBDA = 0.6
-# The paper's initial and desired tag poses in the camera (docs/design.md, section 4).
+# The paper's initial and desired tag poses in the camera (docs/notes.md, section 4).
 X_CT0 = pose_from_xyz_rxyz_deg([0.1, -0.05, 0.26], [165, 10, 179])
 X_CdT = pose_from_xyz_rxyz_deg([-0.14, 0.115, 0.35], [178, -20, 147])
 X_WP0 = pose_from_xyz_rxyz_deg([0.202, 0.118, 0.268], [-18, 10, 4])

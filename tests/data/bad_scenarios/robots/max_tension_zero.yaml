@@ -37,7 +37,7 @@ inertia_P_about_com:
 # has EA ~ 1e5 N, but the platform feels the rope in series with drums,
 # pulleys, sensors and frame. At 7.5e4 N even the no-slack experiment E1 jerks
 # six cables slack; near 5e3 N the closed loop shows the paper's behaviour
-# (docs/design.md, section 4). It sets the cable mode near 100 rad/s.
+# (docs/notes.md, section 4). It sets the cable mode near 100 rad/s.
 cable_EA_N: [5000.0]
 # Viscous damping along the cable, acting only while it is taut.
 cable_damping_Ns_per_m: [20.0]
