@@ -33,7 +33,13 @@ def test_make_diagram_exports_every_signal_by_name(e4):
     exported = {
         diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())
     }
-    assert exported == set(SIGNALS) - {"tension_desired"}
+    # The TDA's tensions, the winch-end tensions of heavy cables and the room's
+    # interference exist only with the TDA or a robot as built.
+    assert exported == set(SIGNALS) - {
+        "tension_desired",
+        "tension_winch",
+        "interference",
+    }
     assert set(h.ports) == exported
     assert set(FIG4_BLOCKS) <= {s.get_name() for s in diagram.GetSystems()}
     assert diagram.num_input_ports() == 0  # a closed loop
