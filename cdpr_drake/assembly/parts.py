@@ -21,7 +21,7 @@ ports, or put its own system in the place of one of them.
     insert_faults            one place's fault system between two blocks,
                              only when the scenario has a fault there
     add_visualization        the CdprVisualizer of the run in a Meshcat
-    add_loggers              a VectorLogSink on each named port
+    add_loggers              the named ports into one VectorLogSink
     export_outputs           the named ports as the diagram's output ports
 
 The parts take the scenario's values; none reads a module global.
@@ -29,8 +29,14 @@ The parts take the scenario's values; none reads a module global.
 
 import dataclasses
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder, InputPort, LeafSystem, OutputPort
-from pydrake.systems.primitives import Adder, LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import (
+    Adder,
+    LogVectorOutput,
+    Multiplexer,
+    VectorLogSink,
+)
 
 from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.camera import CameraConfig, pose_config
@@ -606,15 +612,65 @@ def add_visualization(
     )
 
 
+class PortLog:
+    """One port's rows of a shared VectorLog: what VectorLog.FindLog gives,
+    for the port alone (sample_times, data, num_samples)."""
+
+    def __init__(self, log, rows: slice):
+        self._log = log
+        self._rows = rows
+
+    def num_samples(self) -> int:
+        return self._log.num_samples()
+
+    def sample_times(self) -> np.ndarray:
+        return self._log.sample_times()
+
+    def data(self) -> np.ndarray:
+        """(size × num_samples) values, one column per sample."""
+        return self._log.data()[self._rows]
+
+
+class PortLogger:
+    """The logger of one port in add_loggers: `FindLog(root_context)` gives
+    its PortLog, as a VectorLogSink's FindLog gives its VectorLog."""
+
+    def __init__(self, sink: VectorLogSink, rows: slice, name: str):
+        self.sink = sink
+        self.rows = rows
+        self._name = name
+
+    def get_name(self) -> str:
+        return self._name
+
+    def FindLog(self, root_context) -> PortLog:
+        return PortLog(self.sink.FindLog(root_context), self.rows)
+
+
 def add_loggers(
-    builder: DiagramBuilder, ports: dict, period: float
-) -> dict[str, VectorLogSink]:
-    """Adds a VectorLogSink ("log_<name>") sampling each vector port of
-    `ports` (name → OutputPort) every `period` s. Returns them by name."""
-    loggers = {}
-    for name, port in ports.items():
-        loggers[name] = LogVectorOutput(port, builder, period)
-        loggers[name].set_name(f"log_{name}")
+    builder: DiagramBuilder, ports: dict, period: float, *, name: str = "log"
+) -> dict[str, PortLogger]:
+    """Logs each vector port of `ports` (name → OutputPort) every `period`
+    s: one Multiplexer ("<name>_mux") of all of them into one VectorLogSink
+    ("<name>"). Returns a PortLogger ("log_<port name>") by port name, whose
+    FindLog(root_context) gives the port's rows of the one log.
+
+    Speed: one sink and one periodic event instead of one per port; Drake's
+    every step visits each system's events and caches, and the values are
+    the same (the Multiplexer copies them)."""
+    if not ports:
+        return {}
+    sizes = [port.size() for port in ports.values()]
+    mux = builder.AddNamedSystem(f"{name}_mux", Multiplexer(sizes))
+    for i, port in enumerate(ports.values()):
+        builder.Connect(port, mux.get_input_port(i))
+    sink = LogVectorOutput(mux.get_output_port(), builder, period)
+    sink.set_name(name)
+    loggers, start = {}, 0
+    for port_name, size in zip(ports, sizes, strict=True):
+        rows = slice(start, start + size)
+        loggers[port_name] = PortLogger(sink, rows, f"log_{port_name}")
+        start += size
     return loggers
 
 
