@@ -15,7 +15,14 @@ from pydrake.systems.framework import EventStatus
 
 from cdpr_drake.common.errors import positive_number
 from cdpr_drake.model.robot import Robot
-from cdpr_drake.model.room import Room, clearances, collision, interfering, pairs
+from cdpr_drake.model.room import (
+    ANCHOR_MARGIN_M,
+    PLATFORM_SAMPLES,
+    Room,
+    collision,
+    interfering,
+    pairs,
+)
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
 
@@ -47,6 +54,7 @@ class RoomMonitor(DiscreteLeafSystem):
         self.room = room or Room.of(robot)
         self.period = positive_number(period, "period")
         self.pairs = pairs(robot)
+        self._pair_index = pair_index(self.pairs)
         self.names = [
             f"C{i + 1}-C{j + 1}" if kind == "cable" else f"C{i + 1}-platform"
             for kind, i, j in self.pairs
@@ -70,7 +78,7 @@ class RoomMonitor(DiscreteLeafSystem):
         if reason is not None:
             self.failure = f"{reason} at t = {context.get_time():.2f} s"
             raise RoomCollision(self.failure)
-        values = clearances(self.robot, X_WP, which=self.pairs)
+        values = clearances_batch(self.robot, X_WP, self._pair_index)
         discrete_state.get_mutable_vector(self._state).SetFromVector(values)
         found = self.interfering(values)
         now = {name for name, _ in found}
@@ -85,3 +93,75 @@ class RoomMonitor(DiscreteLeafSystem):
     def interfering(self, values) -> list[tuple[str, float]]:
         """(name, clearance) of the pairs under the room's clearances."""
         return interfering(self.robot, self.room, values, which=self.pairs)
+
+
+def pair_index(which) -> tuple:
+    """The pairs of model.room.pairs as index arrays for clearances_batch:
+    (positions, i, j) of the cable pairs, (positions, i) of the platform
+    pairs, and their number."""
+    cables = [(k, i, j) for k, (kind, i, j) in enumerate(which) if kind == "cable"]
+    boxes = [(k, i) for k, (kind, i, _) in enumerate(which) if kind != "cable"]
+    return (
+        np.array(cables, dtype=int).reshape(-1, 3).T,
+        np.array(boxes, dtype=int).reshape(-1, 2).T,
+        len(which),
+    )
+
+
+def clearances_batch(robot: Robot, X_WP: RigidTransform, index) -> np.ndarray:
+    """model.room.clearances for the pairs of `index` (pair_index), every
+    pair at once: the same formulas on arrays of x, y and z components (so
+    equal to rounding), for the check of every control period.
+
+    Speed: the per-pair form calls numpy a dozen times a pair on 3-vectors,
+    several times the rest of a control period for an 8-cable robot."""
+    (k_c, i_c, j_c), (k_p, i_p), n = index
+    R = X_WP.rotation().matrix()
+    p_WP = X_WP.translation()
+    # Components first (3 × m): each formula below is one numpy call for
+    # every pair at once.
+    B = (p_WP + robot.p_PB @ R.T).T
+    C = robot.p_WF.T
+    out = np.empty(n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Cable against cable: the clamped closest points of two segments.
+        P0, Q0 = C[:, i_c], C[:, j_c]
+        d1, d2, r = B[:, i_c] - P0, B[:, j_c] - Q0, P0 - Q0
+        a, e = _dot(d1, d1), _dot(d2, d2)
+        f, c, b = _dot(d2, r), _dot(d1, r), _dot(d1, d2)
+        denom = a * e - b * b
+        s = np.where(
+            denom > 1e-18 * a * e, np.clip((b * f - c * e) / denom, 0.0, 1.0), 0.0
+        )
+        t = (b * s + f) / e
+        low, high = t < 0.0, t > 1.0
+        s = np.where(
+            low,
+            np.clip(-c / a, 0.0, 1.0),
+            np.where(high, np.clip((b - c) / a, 0.0, 1.0), s),
+        )
+        t = np.where(low, 0.0, np.where(high, 1.0, t))
+        gap = P0 + s * d1 - (Q0 + t * d2)
+        out[k_c] = np.sqrt(_dot(gap, gap))
+        # Cable against the platform's box, sampled along the cable from
+        # ANCHOR_MARGIN_M off its anchor, in P.
+        span = C[:, i_p] - B[:, i_p]
+        length = np.sqrt(_dot(span, span))
+        start = np.where(length > 0, np.minimum(ANCHOR_MARGIN_M / length, 1.0), 1.0)
+        steps = np.arange(PLATFORM_SAMPLES) / (PLATFORM_SAMPLES - 1)
+        along = start[:, None] + (1.0 - start)[:, None] * steps  # (m, samples)
+        base = R.T @ (B[:, i_p] - p_WP[:, None])  # anchors in P
+        span_P = R.T @ span
+        half = 0.5 * np.asarray(robot.platform_size)
+        square = 0.0
+        for k in range(3):
+            q = base[k][:, None] + along * span_P[k][:, None]
+            outside = np.maximum(np.abs(q) - half[k], 0.0)
+            square = square + outside * outside
+        out[k_p] = np.sqrt(square).min(axis=1)
+    return out
+
+
+def _dot(u, v):
+    """Column-wise dot products of two 3 × n arrays."""
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
