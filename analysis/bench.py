@@ -148,7 +148,8 @@ def measure_recording_cost(repeat: int = 3, duration_s: float | None = None):
 
 # The speed targets: (figure, comparison, bound).
 TARGETS = {
-    "e4_geometric_loop_rtf": (">=", 20.0),
+    # 1.4 times the real-time factor of the round before, on the same machine.
+    "e4_geometric_loop_rtf": (">=", 50.0),
     "e4_geometric_process_s": ("<=", 3.0),
     "e4_rendered_rtf": (">=", 2.0),
     "reproduce_geometric_process_s": ("<=", 20.0),

@@ -1052,12 +1052,188 @@ fail_p:
     return NULL;
 }
 
+/* The room's clearances (systems/room.py, RoomMonitor): model/room.py's
+ * formulas, pair by pair, for the check of every control period. */
+
+static double
+clamp01(double v)
+{
+    return v < 0.0 ? 0.0 : (v > 1.0 ? 1.0 : v);
+}
+
+/* The least distance between segments p0p1 and q0q1: model.room's
+ * _segment_distance, its clamped closest points. */
+static double
+segment_distance(const double *p0, const double *p1, const double *q0,
+                 const double *q1)
+{
+    double d1[3], d2[3], r[3];
+    for (int k = 0; k < 3; k++) {
+        d1[k] = p1[k] - p0[k];
+        d2[k] = q1[k] - q0[k];
+        r[k] = p0[k] - q0[k];
+    }
+    const double a = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2];
+    const double e = d2[0] * d2[0] + d2[1] * d2[1] + d2[2] * d2[2];
+    const double f = d2[0] * r[0] + d2[1] * r[1] + d2[2] * r[2];
+    const double c = d1[0] * r[0] + d1[1] * r[1] + d1[2] * r[2];
+    const double b = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2];
+    const double denom = a * e - b * b;
+    double s = denom > 1e-18 * a * e ? clamp01((b * f - c * e) / denom) : 0.0;
+    double t = (b * s + f) / e;
+    if (t < 0.0) {
+        t = 0.0;
+        s = clamp01(-c / a);
+    }
+    else if (t > 1.0) {
+        t = 1.0;
+        s = clamp01((b - c) / a);
+    }
+    double sum = 0.0;
+    for (int k = 0; k < 3; k++) {
+        const double g = p0[k] + s * d1[k] - (q0[k] + t * d2[k]);
+        sum += g * g;
+    }
+    return sqrt(sum);
+}
+
+PyDoc_STRVAR(room_doc,
+             "room(p_WC, p_PB, X_WP, cables, platform, half, margin, samples,\n"
+             "     out) -> None\n\n"
+             "model.room.clearances in one call. p_WC, p_PB (m x 3): the\n"
+             "exit points in W and the anchors in P; X_WP (12): R_WP\n"
+             "row-major, then p_WP; cables (2 x k: i's, then j's) and platform\n"
+             "(k'): cable numbers as floats; half (3): the platform box's half\n"
+             "sizes; margin: the stretch next to the anchor left out; samples\n"
+             "along each cable. out (k + k'): the cable pairs' clearances, then\n"
+             "the cables' against the box.");
+
+static PyObject *
+core_room(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError,
+                        "room(p_WC, p_PB, X_WP, cables, platform, half, margin, "
+                        "samples, out): 9 arguments");
+        return NULL;
+    }
+    const double margin = PyFloat_AsDouble(args[6]);
+    const long samples = PyLong_AsLong(args[7]);
+    if (PyErr_Occurred()) {
+        return NULL;
+    }
+    if (samples < 2) {
+        PyErr_SetString(PyExc_ValueError, "samples: expected 2 at least");
+        return NULL;
+    }
+    Py_buffer v[7];
+    static const char *names[7] = {"p_WC", "p_PB", "X_WP", "cables",
+                                   "platform", "half", "out"};
+    const int argi[7] = {0, 1, 2, 3, 4, 5, 8};
+    int got = 0;
+    for (; got < 7; got++) {
+        if (get_vector(args[argi[got]], &v[got], -1, got == 6, names[got]) != 0) {
+            break;
+        }
+    }
+    const Py_ssize_t m = v[0].len / 24, kc = got == 7 ? v[3].len / 16 : 0;
+    const Py_ssize_t kp = got == 7 ? v[4].len / 8 : 0;
+    if (got == 7 && (v[0].len != 24 * m || v[1].len != 24 * m || v[2].len != 96 ||
+                     v[3].len != 16 * kc || v[5].len != 24 ||
+                     v[6].len != 8 * (kc + kp))) {
+        PyErr_SetString(PyExc_ValueError, "room: arrays of mismatched sizes");
+        got = -got; /* release them all below */
+    }
+    if (got != 7) {
+        for (int k = 0; k < (got < 0 ? -got : got); k++) {
+            PyBuffer_Release(&v[k]);
+        }
+        return NULL;
+    }
+    const double *C = v[0].buf, *PB = v[1].buf, *X = v[2].buf;
+    const double *cables = v[3].buf, *platform = v[4].buf, *half = v[5].buf;
+    double *out = v[6].buf;
+    const double *p = X + 9;
+    int bad = 0;
+    /* The anchors in W. */
+    double *B = PyMem_Malloc(sizeof(double) * 3 * (size_t)(m > 0 ? m : 1));
+    if (B == NULL) {
+        PyErr_NoMemory();
+        bad = 1;
+    }
+    for (Py_ssize_t i = 0; !bad && i < m; i++) {
+        const double *b = PB + 3 * i;
+        for (int k = 0; k < 3; k++) {
+            B[3 * i + k] =
+                p[k] + (X[3 * k] * b[0] + X[3 * k + 1] * b[1] + X[3 * k + 2] * b[2]);
+        }
+    }
+    for (Py_ssize_t q = 0; !bad && q < kc + kp; q++) {
+        const double fi = q < kc ? cables[q] : platform[q - kc];
+        const double fj = q < kc ? cables[kc + q] : 0.0;
+        if (!(fi >= 0.0 && fi < (double)m && fj >= 0.0 && fj < (double)m)) {
+            PyErr_SetString(PyExc_ValueError, "room: a cable number out of range");
+            bad = 1;
+            break;
+        }
+        const Py_ssize_t i = (Py_ssize_t)fi, j = (Py_ssize_t)fj;
+        if (q < kc) {
+            out[q] = segment_distance(C + 3 * i, B + 3 * i, C + 3 * j, B + 3 * j);
+            continue;
+        }
+        /* Cable i against the box, sampled from `margin` off its anchor. */
+        double span[3], base[3], span_P[3];
+        for (int k = 0; k < 3; k++) {
+            span[k] = C[3 * i + k] - B[3 * i + k];
+        }
+        const double length =
+            sqrt(span[0] * span[0] + span[1] * span[1] + span[2] * span[2]);
+        double start = 1.0;
+        if (length > 0.0) {
+            start = margin / length < 1.0 ? margin / length : 1.0;
+        }
+        for (int k = 0; k < 3; k++) { /* R_WPᵀ (B_i − p), R_WPᵀ span */
+            const double dx = B[3 * i] - p[0], dy = B[3 * i + 1] - p[1];
+            const double dz = B[3 * i + 2] - p[2];
+            base[k] = X[k] * dx + X[3 + k] * dy + X[6 + k] * dz;
+            span_P[k] = X[k] * span[0] + X[3 + k] * span[1] + X[6 + k] * span[2];
+        }
+        const double step = (1.0 - start) / (double)(samples - 1);
+        double best = INFINITY;
+        for (long s = 0; s < samples; s++) {
+            /* numpy.linspace(start, 1, samples): start + s step, the last 1. */
+            const double u = s == samples - 1 ? 1.0 : (double)s * step + start;
+            double sum = 0.0;
+            for (int k = 0; k < 3; k++) {
+                const double o = fabs(base[k] + u * span_P[k]) - half[k];
+                if (o > 0.0) {
+                    sum += o * o;
+                }
+            }
+            if (sum < best) {
+                best = sum;
+            }
+        }
+        out[q] = sqrt(best);
+    }
+    PyMem_Free(B);
+    for (int k = 0; k < 7; k++) {
+        PyBuffer_Release(&v[k]);
+    }
+    if (bad) {
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"plant", (PyCFunction)(void (*)(void))core_plant, METH_FASTCALL, plant_doc},
     {"winches", (PyCFunction)(void (*)(void))core_winches, METH_FASTCALL,
      winches_doc},
     {"plant_real", (PyCFunction)(void (*)(void))core_plant_real, METH_FASTCALL,
      plant_real_doc},
+    {"room", (PyCFunction)(void (*)(void))core_room, METH_FASTCALL, room_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -8,6 +8,8 @@ Interference (cable against cable, cable through the platform) is logged,
 not simulated.
 """
 
+import itertools
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -24,6 +26,7 @@ from cdpr_drake.model.room import (
     pairs,
 )
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+from cdpr_drake.systems.plant import compiled_core
 
 
 class RoomCollision(RuntimeError):
@@ -55,6 +58,17 @@ class RoomMonitor(DiscreteLeafSystem):
         self.period = positive_number(period, "period")
         self.pairs = pairs(robot)
         self._pair_index = pair_index(self.pairs)
+        # The box's corners about P and each pair's limit, made once.
+        signs = np.array(list(itertools.product((-1, 1), repeat=3)), dtype=float)
+        self._corners_P = signs * (0.5 * np.asarray(robot.platform_size))
+        cable = np.array([kind == "cable" for kind, _, _ in self.pairs], dtype=bool)
+        self._platform = ~cable
+        self._limit = np.where(
+            cable, self.room.cable_clearance_m, self.room.platform_clearance_m
+        )
+        core = compiled_core()
+        # A build of the core from before its room function: numpy.
+        self._core = core if hasattr(core, "room") else None
         self.names = [
             f"C{i + 1}-C{j + 1}" if kind == "cable" else f"C{i + 1}-platform"
             for kind, i, j in self.pairs
@@ -74,11 +88,11 @@ class RoomMonitor(DiscreteLeafSystem):
 
     def _check(self, context, discrete_state):
         X_WP = self.X_WP_input.Eval(context)
-        reason = collision(self.robot, X_WP, self.room)
+        reason = collision(self.robot, X_WP, self.room) if self._out(X_WP) else None
         if reason is not None:
             self.failure = f"{reason} at t = {context.get_time():.2f} s"
             raise RoomCollision(self.failure)
-        values = clearances_batch(self.robot, X_WP, self._pair_index)
+        values = clearances_batch(self.robot, X_WP, self._pair_index, self._core)
         discrete_state.get_mutable_vector(self._state).SetFromVector(values)
         found = self.interfering(values)
         now = {name for name, _ in found}
@@ -92,30 +106,53 @@ class RoomMonitor(DiscreteLeafSystem):
 
     def interfering(self, values) -> list[tuple[str, float]]:
         """(name, clearance) of the pairs under the room's clearances."""
+        v = np.asarray(values, dtype=float)
+        with np.errstate(invalid="ignore"):
+            near = (v < self._limit) | (self._platform & (v <= self._limit))
+        if not np.any(near & np.isfinite(v)):  # the usual check: none, at once
+            return []
         return interfering(self.robot, self.room, values, which=self.pairs)
+
+    def _out(self, X_WP) -> bool:
+        """Whether a corner of the platform's box is below the floor or
+        outside the frame (model.room.collision's test, its corners computed
+        the same way); collision then says how."""
+        room = self.room
+        corners = X_WP.translation() + self._corners_P @ X_WP.rotation().matrix().T
+        return bool(
+            corners[:, 2].min() < room.floor_z_m
+            or (room.frame_min_W - corners[:, :2].min(axis=0)).max() > 0.0
+            or (corners.max(axis=0) - room.frame_max_W).max() > 0.0
+        )
 
 
 def pair_index(which) -> tuple:
     """The pairs of model.room.pairs as index arrays for clearances_batch:
     (positions, i, j) of the cable pairs, (positions, i) of the platform
-    pairs, and their number."""
+    pairs, their number, and the compiled core's form of them."""
     cables = [(k, i, j) for k, (kind, i, j) in enumerate(which) if kind == "cable"]
     boxes = [(k, i) for k, (kind, i, _) in enumerate(which) if kind != "cable"]
-    return (
-        np.array(cables, dtype=int).reshape(-1, 3).T,
-        np.array(boxes, dtype=int).reshape(-1, 2).T,
-        len(which),
-    )
+    c = np.array(cables, dtype=int).reshape(-1, 3).T
+    b = np.array(boxes, dtype=int).reshape(-1, 2).T
+    # The compiled core's form: the cable numbers as floats, i's then j's.
+    compiled = (np.concatenate([c[1], c[2]]).astype(float), b[1].astype(float))
+    return c, b, len(which), compiled
 
 
-def clearances_batch(robot: Robot, X_WP: RigidTransform, index) -> np.ndarray:
+def clearances_batch(
+    robot: Robot, X_WP: RigidTransform, index, core=None
+) -> np.ndarray:
     """model.room.clearances for the pairs of `index` (pair_index), every
     pair at once: the same formulas on arrays of x, y and z components (so
     equal to rounding), for the check of every control period.
 
     Speed: the per-pair form calls numpy a dozen times a pair on 3-vectors,
-    several times the rest of a control period for an 8-cable robot."""
-    (k_c, i_c, j_c), (k_p, i_p), n = index
+    several times the rest of a control period for an 8-cable robot. With
+    `core` (the compiled cdpr_drake.systems.cable_core) the pairs' loops run
+    there, the same formulas."""
+    (k_c, i_c, j_c), (k_p, i_p), n = index[:3]
+    if core is not None:
+        return _clearances_compiled(robot, X_WP, index, core)
     R = X_WP.rotation().matrix()
     p_WP = X_WP.translation()
     # Components first (3 × m): each formula below is one numpy call for
@@ -165,3 +202,25 @@ def clearances_batch(robot: Robot, X_WP: RigidTransform, index) -> np.ndarray:
 def _dot(u, v):
     """Column-wise dot products of two 3 × n arrays."""
     return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def _clearances_compiled(robot: Robot, X_WP: RigidTransform, index, core):
+    (k_c, i_c, j_c), (k_p, i_p), n = index[:3]
+    cables, boxes = index[3]
+    M = X_WP.GetAsMatrix34()
+    values = np.empty(n)
+    core.room(
+        np.ascontiguousarray(robot.p_WF, dtype=float),
+        np.ascontiguousarray(robot.p_PB, dtype=float),
+        np.concatenate([M[:, 0:3].ravel(), M[:, 3]]),
+        cables,
+        boxes,
+        0.5 * np.asarray(robot.platform_size, dtype=float),
+        ANCHOR_MARGIN_M,
+        PLATFORM_SAMPLES,
+        values,
+    )
+    out = np.empty(n)
+    out[k_c] = values[: len(k_c)]
+    out[k_p] = values[len(k_c) :]
+    return out

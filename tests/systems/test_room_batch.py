@@ -1,6 +1,7 @@
-"""The RoomMonitor's batch clearances (systems/room.py) against the per-pair
-reference of model/room.py, on poses of the default robot, two-cable robots
-with crossing and degenerate spans, and random segments."""
+"""The RoomMonitor's batch clearances (systems/room.py, in numpy and in the
+compiled core) against the per-pair reference of model/room.py, on poses of
+the default robot, two-cable robots with crossing and degenerate spans, and
+random segments."""
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -8,19 +9,26 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from cdpr_drake.model.pose import pose_from_xyz_rxyz_deg
 from cdpr_drake.model.robot import Robot, RobotConfig, load_robot
 from cdpr_drake.model.room import clearances, pairs
+from cdpr_drake.systems.plant import compiled_core
 from cdpr_drake.systems.room import clearances_batch, pair_index
 
 RNG = np.random.default_rng(7)
 
 
+# The compiled core's room function, if this build has it.
+CORE = getattr(compiled_core(), "room", None) and compiled_core()
+
+
 def _check(robot, X_WP):
     which = pairs(robot)
-    np.testing.assert_allclose(
-        clearances_batch(robot, X_WP, pair_index(which)),
-        clearances(robot, X_WP, which=which),
-        rtol=1e-12,
-        atol=1e-14,
-    )
+    reference = clearances(robot, X_WP, which=which)
+    for core in (None, CORE):  # numpy, then the compiled core (if built)
+        np.testing.assert_allclose(
+            clearances_batch(robot, X_WP, pair_index(which), core),
+            reference,
+            rtol=1e-12,
+            atol=1e-14,
+        )
 
 
 def test_the_default_robot_around_its_workspace():
