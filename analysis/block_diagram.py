@@ -157,6 +157,7 @@ SYMBOLS = {
     "sum": "dl/dt + δ dl/dt",
     "cable_length": "l",
     "tension": "τ",
+    "tension_sensed": "τ",
     "tension_measured": "τ_m",
     "tension_desired": "τ_d",
 }
@@ -191,13 +192,24 @@ def _label(system) -> str:
 def graphviz_dot(diagram, with_loggers: bool = False, rows=FIG4_ROWS) -> str:
     """The Graphviz text of `diagram`'s blocks (module docstring): each row
     of `rows` left to right, one under the other; with_loggers adds the log
-    sinks and the exported output ports."""
+    sinks, the monitors that feed only them and the exported output ports."""
     systems = list(diagram.GetSystems())
     edges = _connections(diagram)
     readers = {}
     for src, _, dst, _ in edges:
         readers.setdefault(src, []).append(dst)
     loggers = [s for s in systems if is_logger(s, readers)]
+    # A monitor (the RoomMonitor) is not in Fig. 4 and feeds only the logs:
+    # it is drawn with them.
+    in_rows = {n for row in rows for n in row}
+    loggers += [
+        s
+        for s in systems
+        if s not in loggers
+        and s.get_name() not in in_rows
+        and any(dst is s for _, _, dst, _ in edges)
+        and all(r in loggers for r in readers.get(s, []))
+    ]
     blocks = [s for s in systems if s not in loggers]
     block_edges = [e for e in edges if e[0] in blocks and e[2] in blocks]
     blocks, block_edges = _without_demultiplexers(blocks, block_edges)

@@ -41,10 +41,11 @@ def test_every_block_of_fig4_and_no_logger_by_default(e4):
     assert set(FIG4_BLOCKS) <= set(names)
     # The log Multiplexer and its VectorLogSink, and the demultiplexer of
     # the winches' state, are not boxes; the exported ports are not drawn.
-    assert not {"log", "log_mux", "Winches_cable_length"} & set(names)
+    # The RoomMonitor, not in the paper's figure, feeds only the logs.
+    assert not {"log", "log_mux", "Winches_cable_length", "RoomMonitor"} & set(names)
     assert "output ports" not in dot
     with_loggers = graphviz_dot(e4, with_loggers=True)
-    assert {"log", "log_mux"} <= set(node_labels(with_loggers))
+    assert {"log", "log_mux", "RoomMonitor"} <= set(node_labels(with_loggers))
     assert "output ports" in with_loggers
 
 
