@@ -821,10 +821,12 @@ def _run_local(table: _Table, todo: list, workers: int, limit_s, bar) -> None:
                         drop(w)
                         end(s, _timed_out(s, w.limit))
         except KeyboardInterrupt:
-            for w in pool:
-                if w.sample is not None:
-                    table.rows[w.sample.name] = _pending_row(
-                        w.sample, "interrupted", "the sweep was interrupted"
+            # By the table, not the pool: the interrupt may land between a
+            # worker handing its row back and the row being recorded.
+            for s in todo:
+                if table.rows[s.name]["status"] == "running":
+                    table.rows[s.name] = _pending_row(
+                        s, "interrupted", "the sweep was interrupted"
                     )
             raise
         finally:
