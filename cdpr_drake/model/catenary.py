@@ -303,6 +303,42 @@ def _residual(H, V, h, v, l, EA, w, arc, want_jacobian):
     return residual, (j11, j12, j12, j22)
 
 
+def _vertical_residual(V, v, l, EA, w, arc):
+    """A vertical span's z − v at V_C, dz/dV_C and its unstretched length."""
+    L, dL_dT = _span_length(l, arc, abs(V), EA)
+    V_B = V + w * L
+    if V >= 0.0:
+        P, dP_dV, dP_dL = L, 0.0, 1.0
+    elif V_B <= 0.0:
+        P, dP_dV, dP_dL = -L, 0.0, -1.0
+    else:
+        P, dP_dV, dP_dL = (V + V_B) / w, 2.0 / w, 1.0
+    z = (V * L + 0.5 * w * L * L) / EA + P
+    dz_dL = V_B / EA + dP_dL
+    dL_dV = dL_dT * (1.0 if V > 0.0 else -1.0)
+    return z - v, L / EA + dP_dV + dz_dL * dL_dV, L
+
+
+def chord_stiffness(
+    span: Span, h: float, v: float, l: float, EA: float, w: float, arc: float = 0.0
+) -> float:
+    """u·K u (N/m): how fast the span's pull along its chord u = (h, v)/|(h, v)|
+    grows as the far end moves along u, K = J⁻¹ the far end's stiffness at the
+    solved span. A straight cable's EA/l as w → 0; less where the cable sags
+    (what Ernst's equivalent modulus approximates for a shallow span, here
+    exact). 0 where the Jacobian is singular."""
+    if h <= VERTICAL_SPAN_M:
+        slope = _vertical_residual(span.V_C, v, l, EA, w, arc)[1]
+        return 1.0 / slope if slope > 0.0 else 0.0
+    _, (a, b, c, d) = _residual(span.H, span.V_C, h, v, l, EA, w, arc, True)
+    det = a * d - b * c
+    if not (det > 0.0 and math.isfinite(det)):
+        return 0.0
+    chord = math.sqrt(h * h + v * v)
+    ux, uz = h / chord, v / chord
+    return (ux * ux * d - ux * uz * (b + c) + uz * uz * a) / det
+
+
 def vertical_span(v: float, l: float, EA: float, w: float, arc: float = 0.0) -> Span:
     """A vertical span (H = 0), its far end v m above C (v < 0: below), by
     a safeguarded Newton on z(V_C), which rises monotonically: slope L/EA
@@ -311,18 +347,7 @@ def vertical_span(v: float, l: float, EA: float, w: float, arc: float = 0.0) -> 
     tol = TOLERANCE_PER_M * (1.0 + l)
 
     def f(V):
-        L, dL_dT = _span_length(l, arc, abs(V), EA)
-        V_B = V + w * L
-        if V >= 0.0:
-            P, dP_dV, dP_dL = L, 0.0, 1.0
-        elif V_B <= 0.0:
-            P, dP_dV, dP_dL = -L, 0.0, -1.0
-        else:
-            P, dP_dV, dP_dL = (V + V_B) / w, 2.0 / w, 1.0
-        z = (V * L + 0.5 * w * L * L) / EA + P
-        dz_dL = V_B / EA + dP_dL
-        dL_dV = dL_dT * (1.0 if V > 0.0 else -1.0)
-        return z - v, L / EA + dP_dV + dz_dL * dL_dV, L
+        return _vertical_residual(V, v, l, EA, w, arc)
 
     # A bracket: z(V) − v changes sign between lo and hi.
     scale = w * l + (EA * abs(abs(v) - l) / l if math.isfinite(EA) else 1.0) + 1.0

@@ -689,6 +689,27 @@ vertical_f(const span_problem *p, double V, double *r, double *slope, double *L)
     *L = Lv;
 }
 
+/* catenary.chord_stiffness */
+static double
+chord_stiffness(const span_problem *p, double H, double V)
+{
+    if (p->h <= VERTICAL_SPAN_M) {
+        double r, slope, L;
+        vertical_f(p, V, &r, &slope, &L);
+        return slope > 0.0 ? 1.0 / slope : 0.0;
+    }
+    double res[2], J[4];
+    residual(H, V, p, res, J);
+    const double a = J[0], b = J[1], c = J[2], d = J[3];
+    const double det = a * d - b * c;
+    if (!(det > 0.0 && isfinite(det))) {
+        return 0.0;
+    }
+    const double chord = sqrt(p->h * p->h + p->v * p->v);
+    const double ux = p->h / chord, uz = p->v / chord;
+    return (ux * ux * d - ux * uz * (b + c) + uz * uz * a) / det;
+}
+
 static span_t
 vertical_span(const span_problem *p)
 {
@@ -888,17 +909,17 @@ plant_real(const double *P, Py_ssize_t m, const double *x, const double *l,
                 gy = -H * dy / h;
             }
             gz = -V_B;
-            if (taut) {
-                /* Damping along the chord, never making the cable push. */
-                double damp = c * d_dot;
-                if (tau + damp < 0.0) {
-                    damp = -tau;
-                }
-                gx = gx - damp * ux, gy = gy - damp * uy, gz = gz - damp * uz;
-                const double tw = tau_w + damp;
-                tau_w = 0.0 > tw ? 0.0 : tw; /* Python's max(tw, 0.0) */
-                tau = tau + damp;
+            /* Damping of the strain rate along the chord, c scaled by the
+             * chord stiffness over EA/l_true, never making the cable push. */
+            const double k = chord_stiffness(&prob, span.H, span.V);
+            double damp = c * (k * lt / EA) * d_dot;
+            if (tau + damp < 0.0) {
+                damp = -tau;
             }
+            gx = gx - damp * ux, gy = gy - damp * uy, gz = gz - damp * uz;
+            const double tw = tau_w + damp;
+            tau_w = 0.0 > tw ? 0.0 : tw; /* Python's max(tw, 0.0) */
+            tau = tau + damp;
         }
         if (tension) {
             tension[i] = tau;

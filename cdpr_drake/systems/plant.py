@@ -30,11 +30,15 @@ catenary from C_i to B_i (model/catenary.py, Irvine): its end forces solve
 Irvine's two equations by Newton's method, warm-started from the cable's
 last solution, and it pulls B_i with −(H ê + V_B ẑ), ê the horizontal unit
 from C_i towards B_i, at the tension τ_B = √(H² + V_B²) (at C, the winch's
-end: √(H² + V_C²)). While D_i > l_true, damping adds −c_i ḋ_i u_CB (along
-the chord, where ḋ_i is measured, so that it only takes energy away) and
-c_i ḋ_i to both tensions, never making the cable push. A heavy cable pulls with its
-own weight even when its chord is shorter than l_true: slack is a tension
-at B_i below a threshold, not zero. The catenary's plane is vertical: a
+end: √(H² + V_C²)). Damping adds −c_i s_i ḋ_i u_CB (along the chord,
+where ḋ_i is measured, so that it only takes energy away) and c_i s_i ḋ_i
+to both tensions, never making the cable push; s_i = k_i l_true / EA_i,
+k_i the span's stiffness along its chord (catenary.chord_stiffness), is 1
+for a straight cable and small for a sagging one, whose chord moves with
+little strain: the damper is in the cable's material, a Kelvin–Voigt
+cable, as the massless cable's is. A heavy cable pulls with its own weight
+even when its chord is shorter than l_true: slack is a tension at B_i
+below a threshold, not zero. The catenary's plane is vertical: a
 plant with heavy cables takes gravity along −z. The pulley's exit point is
 found from the chord C_i B_i; a sagging cable leaves the pulley at an angle
 to it, which moves the exit point by r_i times that angle (a fraction of a
@@ -62,7 +66,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from cdpr_drake.model.catenary import solve_span, span_energy
+from cdpr_drake.model.catenary import chord_stiffness, solve_span, span_energy
 from cdpr_drake.model.kinematics import GRAVITY_W
 from cdpr_drake.model.pulleys import pulley_exit
 from cdpr_drake.model.robot import Robot
@@ -585,15 +589,17 @@ class CablePlant(LeafSystem):
                 tau_w = math.sqrt(H * H + span.V_C * span.V_C)
                 gx, gy = (-H * dx / h, -H * dy / h) if h > 0.0 else (0.0, 0.0)
                 gz = -V_B
-                if taut:
-                    # Damping along the chord, where ḋ is measured (so it
-                    # only takes energy), never making the cable push.
-                    damp = c * d_dot
-                    if tau + damp < 0.0:
-                        damp = -tau
-                    gx, gy, gz = gx - damp * ux, gy - damp * uy, gz - damp * uz
-                    tau_w = max(tau_w + damp, 0.0)
-                    tau = tau + damp
+                # Damping of the cable's strain rate along the chord, where
+                # ḋ is measured (so it only takes energy), c scaled by the
+                # span's chord stiffness over EA/l_true: a sagging chord
+                # moves with little strain. Never making the cable push.
+                k = chord_stiffness(span, h, dz, lt, EA, w, arc)
+                damp = c * (k * lt / EA) * d_dot
+                if tau + damp < 0.0:
+                    damp = -tau
+                gx, gy, gz = gx - damp * ux, gy - damp * uy, gz - damp * uz
+                tau_w = max(tau_w + damp, 0.0)
+                tau = tau + damp
             tensions.append(tau)
             winch.append(tau_w)
             if want_derivatives is None:

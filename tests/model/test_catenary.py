@@ -14,6 +14,7 @@ from scipy.optimize import minimize
 
 from cdpr_drake.model.catenary import (
     Span,
+    chord_stiffness,
     solve_span,
     span_end,
     span_energy,
@@ -268,3 +269,47 @@ def test_span_is_a_plain_record():
     s = Span(2.0, -3.0, 4.0, 1)
     assert s.V_B(0.5) == -1.0
     assert s.tension_C() == pytest.approx(math.hypot(2.0, 3.0))
+
+
+def _chord_pull(h, v, l, EA, w, arc):
+    """The span's pull on B along its chord (N), B at (h, v) from C."""
+    span = solve_span(h, v, l, EA, w, arc)
+    chord = math.hypot(h, v)
+    return (span.H * h + span.V_B(w) * v) / chord
+
+
+@pytest.mark.parametrize(
+    "h, v, l, EA, w, arc",
+    [
+        (3.0, -4.0, 4.999, 1e5, 0.05, 0.0),  # taut, light
+        (3.0, -4.0, 4.999, 1e5, 20.0, 0.03),  # taut, heavy, on a pulley
+        (12.0, -5.0, 13.05, 6e5, 2.5, 0.0),  # chord shorter: sagging
+        (12.0, 2.0, 12.3, 6e5, 2.5, 0.1),  # B above C, sagging
+        (0.0, -4.0, 3.999, 1e5, 5.0, 0.0),  # vertical, taut
+        (0.0, -4.0, 4.2, 1e5, 5.0, 0.0),  # vertical, folded over
+    ],
+)
+def test_chord_stiffness_is_the_pulls_finite_difference(h, v, l, EA, w, arc):
+    """u·K u against a central difference of the solved span's pull along
+    its chord as B moves along it."""
+    span = solve_span(h, v, l, EA, w, arc)
+    chord = math.hypot(h, v)
+    ux, uz = h / chord, v / chord
+    e = 1e-6 * chord
+    # Moving B away from C stretches the span: its pull grows.
+    plus = _chord_pull(h + e * ux, v + e * uz, l, EA, w, arc)
+    minus = _chord_pull(h - e * ux, v - e * uz, l, EA, w, arc)
+    k = chord_stiffness(span, h, v, l, EA, w, arc)
+    assert k > 0
+    assert k == pytest.approx((plus - minus) / (2 * e), rel=1e-5)
+
+
+def test_chord_stiffness_of_a_light_cable_is_ea_over_l_and_less_as_it_sags():
+    h, v, l, EA = 3.0, -4.0, 4.99, 1e5
+    ratios = [
+        chord_stiffness(solve_span(h, v, l, EA, w), h, v, l, EA, w) * l / EA
+        for w in (1e-9, 1.0, 30.0, 300.0)
+    ]
+    assert ratios[0] == pytest.approx(1.0, abs=1e-9)
+    assert ratios == sorted(ratios, reverse=True)
+    assert ratios[-1] < 0.5

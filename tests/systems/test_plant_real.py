@@ -221,7 +221,8 @@ def test_a_platform_hanging_on_sagging_cables_is_in_balance():
     counts, _ = _homed_counts(HEAVY, X0_COGIRO, tau_min=100.0)
     config = SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6)
     config.max_step_size = 0.01
-    plant, x, _ = _simulate(HEAVY, counts, X0_COGIRO, 3.0, config)
+    # Sagging cables damp only their strain rate: slow to settle.
+    plant, x, _ = _simulate(HEAVY, counts, X0_COGIRO, 8.0, config)
     assert np.linalg.norm(x[7:]) < 1e-4  # at rest
     X = pose_from_state(x)
     weight = HEAVY.mass * 9.81
@@ -266,3 +267,56 @@ def _span_length(robot, X, counts, i):
         robot.pulley_radius[i] * beta[i],
     )
     return span.L
+
+
+def _pull(plant, x, l, i):
+    """Cable i's pull on B_i along its chord C_i B_i (N), and that chord."""
+    p_WB, f_B, p_WC, _, _ = plant.cable_forces(x, l)[i]
+    u = (np.asarray(p_WB) - p_WC) / np.linalg.norm(np.subtract(p_WB, p_WC))
+    return -np.dot(f_B, u), u
+
+
+@pytest.mark.parametrize("slack_m", [0.0, 0.2], ids=["taut", "sagging"])
+def test_a_heavy_cables_damping_is_its_strain_rate_along_the_chord(slack_m):
+    """The platform moving along cable 1's chord at ḋ: the damped cable's
+    force less the undamped one is −c (l/EA) (dτ/dt) u_CB, dτ/dt the
+    undamped pull's rate by a central difference in time: near c ḋ for a
+    taut cable, much less for a sagging one, whose chord moves with little
+    strain. It takes energy: ḋ and the damping's pull have one sign."""
+    heavy = COGIRO.with_changes(cable_mass_per_length_kg_per_m=[0.25])
+    undamped = CablePlant(heavy.with_changes(cable_damping_Ns_per_m=[0.0]))
+    damped = CablePlant(heavy)
+    counts, _ = _homed_counts(heavy, X0_COGIRO, tau_min=100.0)
+    counts[0] += slack_m
+    _, u = _pull(undamped, make_state(X0_COGIRO), counts, 0)
+    d_dot = 0.05  # m/s, away from the pulley
+    x = make_state(X0_COGIRO, np.concatenate([np.zeros(3), d_dot * u]))
+    dt = 1e-6
+    ahead, behind = x.copy(), x.copy()
+    ahead[4:7] += dt * d_dot * u
+    behind[4:7] -= dt * d_dot * u
+    rate = (
+        _pull(undamped, ahead, counts, 0)[0] - _pull(undamped, behind, counts, 0)[0]
+    ) / (2 * dt)
+    damping = _pull(damped, x, counts, 0)[0] - _pull(undamped, x, counts, 0)[0]
+    c, EA = heavy.damping[0], heavy.EA[0]
+    assert damping == pytest.approx(c * counts[0] / EA * rate, rel=1e-5)
+    assert damping > 0
+    s = damping / (c * d_dot)
+    # 100 N on 15 m of 0.25 kg/m rope still sags: s is well under 1.
+    assert (0.3 < s < 1.0) if slack_m == 0.0 else (0 < s < 0.1)
+
+
+def test_a_sagging_heavy_cable_moving_towards_its_pulley_still_pulls():
+    """Slack by 0.2 m and its end moving towards the pulley at 0.5 m/s, a
+    0.25 kg/m cable's damping takes a little of its weight's pull, never
+    all of it."""
+    heavy = COGIRO.with_changes(cable_mass_per_length_kg_per_m=[0.25])
+    plant = CablePlant(heavy)
+    counts, _ = _homed_counts(heavy, X0_COGIRO, tau_min=100.0)
+    counts[0] += 0.2
+    _, u = _pull(plant, make_state(X0_COGIRO), counts, 0)
+    still = plant.cable_forces(make_state(X0_COGIRO), counts)[0][3]
+    moving = make_state(X0_COGIRO, np.concatenate([np.zeros(3), -0.5 * u]))
+    tau_B = plant.cable_forces(moving, counts)[0][3]
+    assert 0.5 * still < tau_B < still
