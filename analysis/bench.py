@@ -151,6 +151,8 @@ TARGETS = {
     # 1.4 times the real-time factor of the round before, on the same machine.
     "e4_geometric_loop_rtf": (">=", 50.0),
     "e4_geometric_process_s": ("<=", 3.0),
+    # E4's loop logging every signal at 500 Hz against the same at 25 Hz.
+    "logging_500hz_ratio": ("<=", 1.2),
     "e4_rendered_rtf": (">=", 2.0),
     "reproduce_geometric_process_s": ("<=", 20.0),
     "reproduce_rendered_process_s": ("<=", 60.0),
@@ -240,6 +242,49 @@ def e4_loop(camera: str = "geometric", duration: float = E4_DURATION_S, repeat=3
         "derivative_evaluations": best["num_derivative_evaluations"],
         "integrator": f"{s.integration_scheme}, accuracy {s.accuracy:g}, "
         f"max step {1e3 * s.max_step_size:g} ms",
+    }
+
+
+LOG_RATE_HZ = 500.0  # the rate that shows Fig. 6's tension chattering
+
+
+def logging_cost(duration: float = E4_DURATION_S, repeat: int = 3) -> dict:
+    """E4 (geometric camera) logging every signal at LOG_RATE_HZ against the
+    controller's 25 Hz, best of `repeat` each, taken in turns: the loop
+    (outcome wall_time_s), and the loop with the signals computed from the
+    logs at the end (the sink's close: the samples between steps, the
+    tensions, Π's eigenvalue at every sample), with the integrator's
+    derivative evaluations of each."""
+    from cdpr_drake.model.scenario import load_scenario
+    from cdpr_drake.simulation.closed_loop import setup_run
+    from cdpr_drake.simulation.harness import simulate_to_outcome
+
+    best = {}
+    for _ in range(repeat):
+        for rate in (None, LOG_RATE_HZ):
+            overrides = ["camera.mode=geometric", "record=false"]
+            overrides.append(f"duration_s={duration}")
+            if rate is not None:
+                overrides.append(f"log_rate_hz={rate}")
+            setup, _ = setup_run(load_scenario("E4", overrides))
+            start = time.perf_counter()
+            outcome, signals = simulate_to_outcome(setup)
+            whole = time.perf_counter() - start
+            if outcome.status != "ok":
+                raise RuntimeError(f"E4 logging at {rate}: {outcome.failure}")
+            b = best.setdefault(rate, {"loop_s": np.inf, "with_signals_s": np.inf})
+            b["loop_s"] = min(b["loop_s"], outcome.wall_time_s)
+            b["with_signals_s"] = min(b["with_signals_s"], whole)
+            b["samples"] = len(signals["t"])
+            b["derivative_evaluations"] = outcome.num_derivative_evaluations
+    base, fine = best[None], best[LOG_RATE_HZ]
+    return {
+        "sim_time_s": duration,
+        "rate_hz": LOG_RATE_HZ,
+        "base": base,
+        "fine": fine,
+        "logging_500hz_ratio": fine["loop_s"] / base["loop_s"],
+        "with_signals_ratio": fine["with_signals_s"] / base["with_signals_s"],
     }
 
 
@@ -1152,6 +1197,23 @@ def run_benchmarks(repeat: int = 3, quick: bool = False, stream=print) -> dict:
     stream(
         f"`cdpr-drake {' '.join(run_args[:-2])}` as a process: {t:.2f} s: "
         + verdict("e4_geometric_process_s", t)
+    )
+
+    r["logging"] = lg = logging_cost(E4_DURATION_S, repeat)
+    r["logging_500hz_ratio"] = lg["logging_500hz_ratio"]
+    b, f = lg["base"], lg["fine"]
+    stream(
+        f"E4 geometric logging every signal at {lg['rate_hz']:g} Hz ({f['samples']} "
+        f"samples) against 25 Hz ({b['samples']}): loop {f['loop_s']:.3f} s against "
+        f"{b['loop_s']:.3f} s ({f['derivative_evaluations']} and "
+        f"{b['derivative_evaluations']} derivative evaluations), ratio "
+        f"{lg['logging_500hz_ratio']:.2f}: "
+        + verdict("logging_500hz_ratio", lg["logging_500hz_ratio"])
+    )
+    stream(
+        f"  with the signals computed from the logs at the end (tensions, Pi's "
+        f"eigenvalue at every sample): {f['with_signals_s']:.3f} s against "
+        f"{b['with_signals_s']:.3f} s, ratio {lg['with_signals_ratio']:.2f}"
     )
 
     r["e4_rendered"] = rd = e4_loop("rendered", E4_DURATION_S, max(1, repeat - 1))

@@ -47,6 +47,7 @@ from cdpr_drake.assembly.parts import (
     add_visualization,
     export_outputs,
     fault_systems,
+    robot_dense_spec,
 )
 from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.features import features_from_pose
@@ -230,10 +231,13 @@ def add_closed_loop(
     )
     builder.Connect(tension.command_output, robot.cable_velocity_command_input)
     ports = signal_ports(robot, camera, servo, tension)
+    # At a rate the controller's events do not make, a log without events.
     loggers = add_loggers(
         builder,
         {k: ports[k] for k in LOGGED_SIGNALS if k in ports},
         scenario.log_period,
+        dense=robot_dense_spec(robot, tension.command_output),
+        event_period=scenario.control_period,
     )
     if meshcat is not None:
         add_visualization(

@@ -21,7 +21,11 @@ ports, or put its own system in the place of one of them.
     insert_faults            one place's fault system between two blocks,
                              only when the scenario has a fault there
     add_visualization        the CdprVisualizer of the run in a Meshcat
-    add_loggers              the named ports into one VectorLogSink
+    add_loggers              the named ports into one VectorLogSink, or into
+                             a DenseLog (dense_log.py) at a rate the
+                             diagram's events do not make
+    robot_dense_spec         how a DenseLog computes the cable robot's
+                             continuous signals (state, lengths, tensions)
     export_outputs           the named ports as the diagram's output ports
 
 The parts take the scenario's values; none reads a module global.
@@ -38,6 +42,7 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
+from cdpr_drake.assembly.dense_log import DenseSpec, add_dense_log
 from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.camera import CameraConfig, pose_config
 from cdpr_drake.model.faults import CAMERA_KINDS, SENSOR_KINDS, WINCH_KINDS
@@ -648,12 +653,24 @@ class PortLogger:
 
 
 def add_loggers(
-    builder: DiagramBuilder, ports: dict, period: float, *, name: str = "log"
+    builder: DiagramBuilder,
+    ports: dict,
+    period: float,
+    *,
+    name: str = "log",
+    dense: DenseSpec | None = None,
+    event_period: float | None = None,
 ) -> dict[str, PortLogger]:
     """Logs each vector port of `ports` (name → OutputPort) every `period`
     s: one Multiplexer ("<name>_mux") of all of them into one VectorLogSink
     ("<name>"). Returns a PortLogger ("log_<port name>") by port name, whose
     FindLog(root_context) gives the port's rows of the one log.
+
+    With `dense` (robot_dense_spec), a period that is not a whole multiple of
+    `event_period` (the controller's: its events end integrator steps
+    already) is logged by a DenseLog instead, which adds no event: a
+    periodic log event would end an integrator step at every sample. The
+    run harness then feeds it after every step (signals.LoggedSignals).
 
     Speed: one sink and one periodic event instead of one per port; Drake's
     every step visits each system's events and caches, and the values are
@@ -661,17 +678,80 @@ def add_loggers(
     if not ports:
         return {}
     sizes = [port.size() for port in ports.values()]
-    mux = builder.AddNamedSystem(f"{name}_mux", Multiplexer(sizes))
-    for i, port in enumerate(ports.values()):
-        builder.Connect(port, mux.get_input_port(i))
-    sink = LogVectorOutput(mux.get_output_port(), builder, period)
-    sink.set_name(name)
+    if dense is not None and not _whole_multiple(period, event_period):
+        sink = add_dense_log(
+            builder, ports, period, dense, name=name, grid_period=event_period
+        )
+    else:
+        mux = builder.AddNamedSystem(f"{name}_mux", Multiplexer(sizes))
+        for i, port in enumerate(ports.values()):
+            builder.Connect(port, mux.get_input_port(i))
+        sink = LogVectorOutput(mux.get_output_port(), builder, period)
+        sink.set_name(name)
     loggers, start = {}, 0
     for port_name, size in zip(ports, sizes, strict=True):
         rows = slice(start, start + size)
         loggers[port_name] = PortLogger(sink, rows, f"log_{port_name}")
         start += size
     return loggers
+
+
+def _whole_multiple(period: float, event_period: float | None) -> bool:
+    if event_period is None:
+        return True
+    r = period / event_period
+    return round(r) >= 1 and abs(r - round(r)) < 1e-9
+
+
+def robot_dense_spec(robot: CableRobot, command: OutputPort) -> DenseSpec | None:
+    """How a DenseLog computes the signals of add_cable_robot's robot that
+    depend on the continuous state, from the plant's and the winches' states
+    at each sample: "state", "cable_length", "cable_velocity" (winches with a
+    velocity state), "tension_true" and "tension_winch" (by a copy of the
+    plant, which keeps its own warm starts for heavy cables); and the
+    derivatives of both (the winches' from `command`, the port that drives
+    them, or their faults' output). None with a cable break, whose plant
+    does not read the winches' lengths as they are."""
+    if "cable" in robot.faults:
+        return None
+    plant, winches = robot.plant, robot.winches
+    m = winches.num_cables
+    twin = CablePlant(plant.robot, plant.gravity_W, as_built=plant.real)
+    if "winch" in robot.faults:
+        command = robot.faults["winch"].cable_velocity_command_output
+
+    def lengths(rows):
+        return rows.state(winches)[:, :m]
+
+    def tensions(rows, which=0):
+        pairs = zip(rows.state(plant), lengths(rows), strict=True)
+        if twin.real:
+            return np.array([twin.real_tensions(x, l)[which] for x, l in pairs])
+        return np.array([twin.cable_tensions(x, l) for x, l in pairs])
+
+    def plant_derivatives(rows):
+        pairs = zip(rows.state(plant), lengths(rows), strict=True)
+        return np.array([twin.derivatives(x, l) for x, l in pairs])
+
+    def winch_derivatives(rows):
+        return winches.derivatives_batch(rows.state(winches), rows.held("command"))
+
+    from_state = {
+        "state": (plant.state_output.size(), lambda rows: rows.state(plant)),
+        "cable_length": (m, lengths),
+        "tension_true": (m, tensions),
+        "tension_winch": (m, lambda rows: tensions(rows, 1)),
+    }
+    if winches.time_constant > 0:
+        from_state["cable_velocity"] = (m, lambda rows: rows.state(winches)[:, m:])
+    return DenseSpec(
+        from_state=from_state,
+        derivatives={
+            plant: (plant_derivatives, False),
+            winches: (winch_derivatives, True),
+        },
+        inputs={"command": command},
+    )
 
 
 def export_outputs(builder: DiagramBuilder, ports: dict) -> None:

@@ -18,8 +18,9 @@ into a run directory, from the moment the directory is made: the one place
 that makes a run directory, writes its signals and ends its meta.json.
 
 While the loop runs, the Simulator's monitor is the harness's own
-(`LoopMonitor`): after every integrator step it calls the run's RunEnding,
-and about once a second of wall time (STREAM_PERIOD_S) it has the sink
+(`LoopMonitor`): after every integrator step it calls the sink's step hook
+(a log without events keeps the step's end) and the run's RunEnding, and
+about once a second of wall time (STREAM_PERIOD_S) it has the sink
 write a chunk, beats the run directory's heartbeat and asks the `Watchdog`
 whether the run is too slow to go on. A run paced on purpose (the
 simulator's target_realtime_rate > 0) is paced here, in Python sleeps of at
@@ -311,6 +312,7 @@ class LoopMonitor:
         self.system = simulator.get_system()
         self.ending = setup.monitor
         self.sink = setup.sink
+        self.on_step = None  # the sink's step hook, from `start`
         self.run_dir = run_dir
         self.rate = simulator.get_target_realtime_rate()
         if self.rate > 0:
@@ -336,7 +338,9 @@ class LoopMonitor:
         return self.integrator.get_num_steps_taken(), events
 
     def start(self) -> None:
-        """Starts the clocks: call after Simulator.Initialize."""
+        """Starts the clocks and the sink: call after Simulator.Initialize."""
+        self.sink.start(self.simulator)
+        self.on_step = self.sink.step_hook()
         self.wall0 = time.perf_counter()
         self.t0 = self.simulator.get_context().get_time()
         self.next_stream = self.wall0 + self.period
@@ -351,6 +355,8 @@ class LoopMonitor:
             self.run_dir.heartbeat(root_context.get_time(), self.sink.samples)
 
     def __call__(self, root_context):
+        if self.on_step is not None:
+            self.on_step(root_context)  # first: a step that ends the run counts
         if self.ending is not None:
             status = self.ending(root_context)
             if status.severity() != EventStatus.Severity.kDidNothing:
@@ -545,8 +551,8 @@ def simulate_to_outcome(
     loop_start = cpu_start = None
     try:
         simulator.Initialize()
-        monitor.start()
         loop_start, cpu_start = time.perf_counter(), time.process_time()
+        monitor.start()
         advance(simulator, setup.duration_s, setup.label, setup.slices, setup.sink)
     except KeyboardInterrupt as e:
         outcome.set_interrupted(e)

@@ -10,7 +10,9 @@ outright (SIGKILL, the out-of-memory killer) thus keeps its signals up to
 the last chunk: at most about a second of wall time is lost. The two sinks:
 
 - `LoggedSignals`: Drake VectorLogSinks in the diagram (E-type runs, the
-  plant demo). Each chunk holds every field of signals.npz for its samples,
+  plant demo), or a DenseLog (assembly/dense_log.py: a log at a rate the
+  controller's events do not make, computed from every step's end, which
+  the sink starts and feeds after every step). Each chunk holds every field of signals.npz for its samples,
   the derived ones (p_WP from the state, stability_min_eig, n_taut, ...)
   computed from the chunk's logged rows as it is written; closing reads the
   whole logs into signals.npz as before (the run directory then drops the
@@ -73,12 +75,24 @@ def read_logger_rows(loggers: dict, root_context, start: int, stop: int) -> dict
     return signals
 
 
+def _is_dense(logger) -> bool:
+    return callable(getattr(getattr(logger, "sink", None), "step", None))
+
+
 class SignalSink:
     """The interface of a run's signal sink (see the module's docstring).
     The base class keeps nothing. `samples` is the number of samples on
     disk (or, once closed, kept)."""
 
     samples = 0
+
+    def start(self, simulator) -> None:
+        """Called once after Simulator.Initialize, before the loop."""
+
+    def step_hook(self):
+        """A callable(root_context) to call after every integrator step, or
+        None (the default: none)."""
+        return None
 
     def advanced(self, root_context) -> None:
         """Called after each slice of the simulation loop."""
@@ -104,11 +118,31 @@ class LoggedSignals(SignalSink):
 
     def __init__(self, loggers: dict, derive=None, constants=None, folder=None):
         self.loggers = loggers
+        # The loggers' DenseLogs (assembly/dense_log.py), fed after every step.
+        dense = {id(v.sink): v.sink for v in loggers.values() if _is_dense(v)}
+        self.dense = list(dense.values())
         self.derive = derive
         self.constants = dict(constants or {})
         self.folder = Path(folder) if folder is not None else None
         self.num_chunks = 0
         self.files: list[Path] = []
+
+    def start(self, simulator) -> None:
+        for log in self.dense:
+            log.start(simulator)
+
+    def step_hook(self):
+        if not self.dense:
+            return None
+        if len(self.dense) == 1:
+            return self.dense[0].step
+        steps = [log.step for log in self.dense]
+
+        def step(root_context):
+            for s in steps:
+                s(root_context)
+
+        return step
 
     def _signals(self, signals: dict) -> dict:
         if self.derive is not None:

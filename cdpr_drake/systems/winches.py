@@ -182,6 +182,19 @@ class Winches(LeafSystem):
         accel = [a_max if a > a_max else -a_max if a < -a_max else a for a in accel]
         derivatives.SetFromVector(np.array(ldot + accel))
 
+    def derivatives_batch(self, x, command) -> np.ndarray:
+        """The state derivatives at rows of states x (N × 2m, or N × m with
+        T = 0) and commands (N × m), the model of the class docstring on
+        arrays: for a log's samples between integrator steps
+        (assembly/dense_log.py), not for the simulation."""
+        x = np.asarray(x, dtype=float)
+        u = np.clip(np.asarray(command, dtype=float), -self._v_max, self._v_max)
+        if not self._has_velocity_state:
+            return u
+        ldot = x[:, self._m :]
+        accel = np.clip((u - ldot) / self._T, -self._a_max, self._a_max)
+        return np.hstack([ldot, accel])
+
     def _calc_length(self, context, output):
         x = context.get_continuous_state_vector().value()
         output.SetFromVector(x[: self._m])

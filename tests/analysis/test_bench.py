@@ -9,6 +9,7 @@ from analysis.bench import (
     camera_frame_costs,
     closed_loop_peer_run,
     floor,
+    logging_cost,
     loop_profile,
     trajectory_error,
     verdict,
@@ -31,6 +32,16 @@ def test_floor_compares_the_plant_with_an_empty_system():
     assert f["plant_in_simulator_us"] > f["empty_in_simulator_us"] > 0
     assert np.isclose(
         f["floor_ratio"], f["plant_in_simulator_us"] / f["empty_in_simulator_us"]
+    )
+
+
+def test_logging_cost_logs_at_both_rates_with_the_same_steps():
+    c = logging_cost(duration=0.4, repeat=1)
+    assert c["base"]["samples"] == 11 and c["fine"]["samples"] == 201
+    # The log at 500 Hz adds no event: the integrator does the same work.
+    assert c["fine"]["derivative_evaluations"] == c["base"]["derivative_evaluations"]
+    assert np.isclose(
+        c["logging_500hz_ratio"], c["fine"]["loop_s"] / c["base"]["loop_s"]
     )
 
 

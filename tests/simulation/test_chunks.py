@@ -70,12 +70,14 @@ def _assert_same(chunks, whole):
 
 
 @pytest.mark.parametrize(
-    "law, period",
-    [("2.5d", 0.02), ("ibvs", 0.02), ("2.5d", 0.0)],  # 0: a chunk per sample
+    "law, period, rate",
+    # 0: a chunk per sample; 500 Hz: a log without events (DenseLog).
+    [("2.5d", 0.02, 25), ("ibvs", 0.02, 25), ("2.5d", 0.0, 25), ("2.5d", 0.0, 500)],
 )
-def test_an_e_type_run_streams_every_field_of_signals_npz(tmp_path, law, period):
+def test_an_e_type_run_streams_every_field_of_signals_npz(tmp_path, law, period, rate):
     scenario = load_scenario(
-        "E4", ["duration_s=2.0", "record=false", f"servo.law={law}"]
+        "E4",
+        ["duration_s=2.0", "record=false", f"servo.law={law}", f"log_rate_hz={rate}"],
     )
     setup, _ = setup_run(scenario, signals_dir=tmp_path)
     setup.stream_period_s = period

@@ -66,6 +66,20 @@ def test_derivatives_match_a_plain_loop():
         np.testing.assert_allclose(_derivatives(winches, x, u), want, rtol=1e-12)
 
 
+@pytest.mark.parametrize("T", [0.1, 0.0])
+def test_derivatives_batch_is_the_systems_derivative_row_by_row(T):
+    rng = np.random.default_rng(5)
+    m, v_max, a_max = 8, 0.5, 5.0
+    winches = Winches(m, v_max, a_max, T)
+    n = 2 * m if T > 0 else m
+    x = np.column_stack([rng.uniform(1, 3, (30, m)), rng.uniform(-1, 1, (30, n - m))])
+    u = rng.uniform(-1.0, 1.0, (30, m))
+    u[0, 0] = np.nan  # a NaN command stays NaN, as in the system
+    batch = winches.derivatives_batch(x, u)
+    for row, x_i, u_i in zip(batch, x, u, strict=True):
+        np.testing.assert_allclose(row, _derivatives(winches, x_i, u_i), rtol=1e-12)
+
+
 def test_outputs_are_state():
     winches = Winches(2, 0.5, 5.0, 0.1)
     context = winches.CreateDefaultContext()
