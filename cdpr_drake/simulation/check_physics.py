@@ -7,12 +7,14 @@ check fails. Three checks, each with its number and its limit:
 
 - no cable pushes: every logged tension (at B_i, and at the winch where
   logged) is ≥ 0, to rounding;
-- static balance at rest: wherever the platform is at rest (slow, and its
-  velocities not changing: no swing at its turning point), the cables'
-  forces, recomputed by the plant's own law at the logged state and
-  lengths, hold its weight: the net force and
-  the net torque about the centre of mass are below BALANCE_FRACTION of
-  m g (torques over m g times the platform's size);
+- static balance at rest: wherever the platform is at rest (slow, its
+  velocities not changing, no swing at its turning point, and so for
+  REST_WINDOW logged samples either side), the cables' static forces,
+  recomputed by the plant's own law at the logged pose and lengths at zero
+  velocity (a slow platform still works its dampers), hold its weight: the
+  net force and the net torque about the centre of mass are below
+  BALANCE_FRACTION of m g (torques over m g times the anchor points' largest
+  distance from the centre of mass, the lever the cables act with);
 - the plant creates no energy: at every logged state, along the plant's own
   motion at the logged lengths held fixed, the platform's kinetic and
   gravitational energy plus the cables' potential (CablePlant.energy) do
@@ -43,6 +45,8 @@ REST_SPEED_M_PER_S = 1e-3
 REST_RATE_RAD_PER_S = 1e-2
 REST_ACCEL_M_PER_S2 = 1e-2
 REST_ANGULAR_ACCEL_RAD_PER_S2 = 5e-2
+# ... for this many logged samples on either side.
+REST_WINDOW = 2
 # Balance at rest, as a fraction of the platform's weight.
 BALANCE_FRACTION = 0.01
 # The energy's rate along the plant's motion at fixed lengths: the central
@@ -142,15 +146,22 @@ def check_balance(plant: CablePlant, t, x, lengths) -> Check:
         accel, alpha = np.gradient(v, t, axis=0), np.gradient(w, t, axis=0)
     else:
         accel, alpha = np.zeros_like(v), np.zeros_like(w)
-    rest = (
+    still = (
         (np.linalg.norm(v, axis=1) < REST_SPEED_M_PER_S)
         & (np.linalg.norm(w, axis=1) < REST_RATE_RAD_PER_S)
         & (np.linalg.norm(accel, axis=1) < REST_ACCEL_M_PER_S2)
         & (np.linalg.norm(alpha, axis=1) < REST_ANGULAR_ACCEL_RAD_PER_S2)
         & np.all(np.isfinite(x), axis=1)
     )
+    # Still at every sample of the window around it.
+    rest = still.copy()
+    for shift in range(1, REST_WINDOW + 1):
+        rest[shift:] &= still[:-shift]
+        rest[:-shift] &= still[shift:]
+    rest[:REST_WINDOW] = False
+    rest[len(rest) - REST_WINDOW :] = False
     weight = robot.mass * float(np.linalg.norm(plant.gravity_W))
-    size = float(np.max(robot.platform_size))
+    size = float(np.max(np.linalg.norm(robot.p_PB - robot.p_PScm, axis=1)))
     if not rest.any():
         return Check(
             "static balance at rest",
@@ -161,7 +172,8 @@ def check_balance(plant: CablePlant, t, x, lengths) -> Check:
         )
     worst, where = 0.0, None
     for k in np.flatnonzero(rest):
-        forces = plant.cable_forces(x[k], lengths[k])
+        static = np.concatenate([x[k][:7], np.zeros(6)])
+        forces = plant.cable_forces(static, lengths[k])
         X = pose_from_state(x[k])
         p_Wcm = X.translation() + X.rotation().matrix() @ robot.p_PScm
         f = np.sum([c[1] for c in forces], axis=0) + robot.mass * plant.gravity_W

@@ -74,6 +74,28 @@ def test_cables_that_do_not_hold_the_platform_fail_the_balance(robot):
     assert not failed.passed and failed.value > 0.1
 
 
+def test_rest_needs_still_neighbours_and_balance_ignores_the_dampers(robot):
+    """A sample two before one that moves is not at rest, though still
+    itself (a mode faster than the log shows in no single sample): its
+    lengths, which do not hold the platform, are not checked. At rest,
+    the balance is of the static forces: a slow platform on stiff dampers
+    still balances."""
+    X = pose_from_xyz_rxyz_deg([0.202, 0.118, 0.268], [-18.0, 10.0, 4.0])
+    lengths, _ = pretensioned_lengths(robot, X, tau_min=1.0)
+    plant = CablePlant(robot, as_built=True)
+    t, x, l = _at_rest(robot, lengths, X, n=13)
+    l[2] += 0.005
+    x[4, 10] = 2e-3
+    check = check_balance(plant, t, x, l)
+    assert check.passed and check.value < 1e-6, check.detail
+    x[4, 10] = 0.0
+    assert not check_balance(plant, t, x, l).passed
+    damped = CablePlant(robot.with_changes(cable_damping_Ns_per_m=[2000.0]))
+    t, x, l = _at_rest(robot, lengths, X, n=5)
+    x[:, 10] = 5e-4  # 1 N of damping per cable, far above 1 % of m g
+    assert check_balance(damped, t, x, l).passed
+
+
 def test_a_plant_that_makes_energy_fails(robot):
     """Negative damping (which no robot file may give) pumps energy into a
     swinging platform: the energy's rate at fixed lengths is positive."""
