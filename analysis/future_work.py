@@ -49,8 +49,9 @@ import numpy as np
 from analysis.metrics import stability_offline
 from analysis.reproduce import Evidence, evaluate
 from cdpr_drake.common.files import write_json
-from cdpr_drake.simulation.metrics import metrics_from_signals
+from cdpr_drake.simulation.metrics import metrics_from_signals, robot_from_meta
 from cdpr_drake.simulation.run_dir import has_signals, read_run
+from cdpr_drake.systems.plant import CablePlant
 
 STUDIES = ("acrobot", "cube", "cogiro")
 
@@ -243,6 +244,22 @@ def physics_check(run_dir) -> dict:
 # --- what the findings read ---------------------------------------------------------
 
 
+# The platform's state in the logs, in CablePlant's order.
+STATE_SIGNALS = ("quat_WP", "p_WP", "w_WP", "v_WP")
+
+
+def zero_text(z: dict) -> str:
+    """Runs.zero_tensions in words."""
+    if not z["count"]:
+        return "no sample at exactly 0 N"
+    lo, hi = z["pull_N"]
+    return (
+        f"{z['count']} sample(s) at exactly 0 N, {z['dynamic']} of them a "
+        f"dynamic slack (without damping the cable pulls {lo:.1f}–{hi:.1f} N "
+        f"there; the platform moves at up to {z['speed']:.2f} m/s)"
+    )
+
+
 class Runs:
     """The runs of the study: meta, signals, metrics and physics check of
     each, by "study/run"."""
@@ -290,6 +307,39 @@ class Runs:
 
     def true_tension(self, key: str) -> np.ndarray:
         return np.asarray(self.signals[key]["tension_true"], dtype=float)
+
+    def zero_tensions(self, key: str, cables=None) -> dict:
+        """The samples where a cable's true tension is exactly 0 N, and of
+        them those of a dynamic slack: the same cable without damping
+        (its quasi-static pull at the logged state and lengths) pulls
+        there, so the chord shortened faster than the cable relaxes and
+        the damper took the pull away. With the undamped pulls' range and
+        the platform's top speed at those samples."""
+        s = self.signals[key]
+        tension = self.true_tension(key)
+        if cables is not None:
+            tension = tension[:, [c - 1 for c in cables]]
+        rows, columns = np.nonzero(tension <= 0.0)
+        if cables is not None:
+            columns = np.asarray([cables[c] - 1 for c in columns], dtype=int)
+        found = {"count": len(rows), "dynamic": 0, "pull_N": None, "speed": None}
+        if not len(rows):
+            return found
+        robot = robot_from_meta(self.meta[key]["robot"])
+        plant = CablePlant(robot.with_changes(cable_damping_Ns_per_m=[0.0]))
+        parts = [np.asarray(s[n], dtype=float) for n in STATE_SIGNALS]
+        pulls = []
+        for k, i in zip(rows, columns, strict=True):
+            x = np.concatenate([p[k] for p in parts])
+            pulls.append(plant.cable_forces(x, s["cable_length"][k])[i][3])
+        pulls = np.asarray(pulls)
+        speed = np.linalg.norm(np.asarray(s["v_WP"], dtype=float)[rows], axis=1)
+        found.update(
+            dynamic=int(np.sum(pulls > 0.0)),
+            pull_N=(float(pulls.min()), float(pulls.max())),
+            speed=float(speed.max()),
+        )
+        return found
 
     def recovery(self, key: str, cables=(1, 2)):
         """When the last of `cables` is above τ_t for good (None: never, or
@@ -651,9 +701,9 @@ def _cogiro_findings() -> list:
                 lambda r, k=k: (
                     "at t = 0: "
                     + ", ".join(f"{v:.1f} N" for v in r.true_tension(k)[0, :2])
-                    + f"; min {np.min(r.true_tension(k)[:, :2]):.2f} N at "
-                    f"{int(np.sum(r.true_tension(k)[:, :2].min(axis=1) <= 0))} "
-                    f"of {len(r.true_tension(k))} samples"
+                    + f"; min {np.min(r.true_tension(k)[:, :2]):.2f} N; "
+                    + zero_text(r.zero_tensions(k, cables=(1, 2)))
+                    + f" of {len(r.true_tension(k))}"
                 ),
                 lambda r, k=k: float(np.min(r.true_tension(k)[:, :2])) > 0.0,
                 changed="added after the run above: its measured tension went "
@@ -1034,15 +1084,20 @@ def open_points(r: Runs) -> list[str]:
     for error in errors:
         points.append(f"check-physics could not run: {error}")
     for k in r.metrics:
-        s = r.signals[k]
         w = r.meta[k]["robot"].get("cable_mass_per_length_kg_per_m")
         if w and max(w) > 0:
-            zero = int(np.sum(np.asarray(s["tension_true"]) <= 0.0))
-            if zero:
+            z = r.zero_tensions(k)
+            if z["count"] > z["dynamic"]:
                 points.append(
-                    f"{k}: {zero} sample(s) of a cable's true tension are exactly "
-                    "0 N although every cable has mass (a hanging cable pulls "
-                    "with its weight)"
+                    f"{k}: {z['count'] - z['dynamic']} sample(s) of a cable's "
+                    "true tension are exactly 0 N although every cable has mass "
+                    "and the damper does not explain them"
+                )
+            elif z["count"]:
+                points.append(
+                    f"{k}: {zero_text(z)}: the quasi-static catenary has no "
+                    "model of a cable's dynamic slack, the damper's pull is "
+                    "clamped at zero there"
                 )
     return points
 
