@@ -207,7 +207,12 @@ def add_cable_robot(
     builder.Connect(lengths, plant.cable_length_input)
     room = None
     if room_period is not None:
-        room = builder.AddNamedSystem("RoomMonitor", RoomMonitor(robot, room_period))
+        # The paper's robot logs no clearances (closed_loop.signal_ports):
+        # its checks are the floor and the frame, the costly pairs skipped.
+        room = builder.AddNamedSystem(
+            "RoomMonitor",
+            RoomMonitor(robot, room_period, interference=not robot.is_ideal),
+        )
         builder.Connect(plant.X_WP_output, room.X_WP_input)
     return CableRobot(
         plant=plant,

@@ -44,6 +44,10 @@ class RoomMonitor(DiscreteLeafSystem):
         the last check, held; `interfering` names those under the room's
         clearances.
 
+    With interference=False (a robot whose interference nobody reads: the
+    paper's, add_cable_robot) a check is the floor and the frame alone, and
+    the clearances stay inf.
+
     Each check that finds a pair newly interfering adds a line to
     `warnings` ("t = 1.24 s: C1-C3 1.1 mm apart"); they belong to the
     system, not to a context. A platform that meets the floor or the frame
@@ -51,9 +55,18 @@ class RoomMonitor(DiscreteLeafSystem):
     model.room.collision, which `failure` keeps.
     """
 
-    def __init__(self, robot: Robot, period: float, room: Room | None = None):
+    def __init__(
+        self,
+        robot: Robot,
+        period: float,
+        room: Room | None = None,
+        *,
+        interference: bool = True,
+    ):
         super().__init__()
         self.robot = robot
+        # Without: the floor and the frame only, interference held at inf.
+        self.measures_interference = bool(interference)
         self.room = room or Room.of(robot)
         self.period = positive_number(period, "period")
         self.pairs = pairs(robot)
@@ -92,6 +105,8 @@ class RoomMonitor(DiscreteLeafSystem):
         if reason is not None:
             self.failure = f"{reason} at t = {context.get_time():.2f} s"
             raise RoomCollision(self.failure)
+        if not self.measures_interference:
+            return EventStatus.Succeeded()
         values = clearances_batch(self.robot, X_WP, self._pair_index, self._core)
         discrete_state.get_mutable_vector(self._state).SetFromVector(values)
         found = self.interfering(values)

@@ -21,9 +21,11 @@ ACROBOT = load_robot()
 X0 = pose_from_xyz_rxyz_deg([0.202, 0.118, 0.268], [-18.0, 10.0, 4.0])
 
 
-def _monitor_at(robot, X_WP, duration=0.1, room=None):
+def _monitor_at(robot, X_WP, duration=0.1, room=None, interference=True):
     builder = DiagramBuilder()
-    monitor = builder.AddSystem(RoomMonitor(robot, period=0.04, room=room))
+    monitor = builder.AddSystem(
+        RoomMonitor(robot, period=0.04, room=room, interference=interference)
+    )
     source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(X_WP)))
     builder.Connect(source.get_output_port(), monitor.X_WP_input)
     simulator = Simulator(builder.Build())
@@ -50,6 +52,14 @@ def test_meeting_the_floor_or_the_frame_fails_the_run(xyz, reason):
         _monitor_at(ACROBOT, X)
     corners = platform_corners_W(ACROBOT, X)
     assert corners.shape == (8, 3)
+
+
+@pytest.mark.parametrize("xyz", [[0.2, 0.1, 0.01], [0.6, 0.1, 0.5]])
+def test_without_interference_the_floor_and_frame_still_fail_the_run(xyz):
+    with pytest.raises(RoomCollision):
+        _monitor_at(ACROBOT, RigidTransform(np.array(xyz)), interference=False)
+    monitor, values = _monitor_at(ACROBOT, X0, interference=False)
+    assert np.all(values == np.inf) and not monitor.measures_interference
 
 
 def _two_cables(exit_points, anchors):
