@@ -337,6 +337,7 @@ class Robot:
             "cable_EA_N": self.EA.tolist(),
             "cable_damping_Ns_per_m": self.damping.tolist(),
             "max_tension_N": self.max_tension,
+            "platform_size_m": self.platform_size.tolist(),
             "winch": dataclasses.asdict(self.winch),
             "tension_sensor": dataclasses.asdict(self.tension_sensor),
             **self.as_built_fields(),

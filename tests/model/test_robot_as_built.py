@@ -87,6 +87,11 @@ def test_meta_gains_the_fields_in_use_and_reads_them_back():
     np.testing.assert_array_equal(back.pulley_radius, robot.pulley_radius)
     np.testing.assert_array_equal(back.length_offset, robot.length_offset)
     assert back.tension_sensor.location == "anchor"
+    # The platform's box too (the room's checks and replays read it).
+    cogiro = load_robot("cogiro")
+    np.testing.assert_array_equal(
+        robot_from_meta(cogiro.to_meta()).platform_size, [1.0, 0.95, 0.8]
+    )
 
 
 def test_set_robot_field_on_the_command_line_goes_to_robot_overrides():
