@@ -5,6 +5,9 @@
 - E4, geometric camera, no recording, 8 s: the simulation loop's real-time
   factor, and the whole `cdpr-drake run E4 --camera geometric --no-record
   --duration 8` process (start-up included), timed as a subprocess;
+- E4 logging every signal at 500 Hz against the controller's 25 Hz: the
+  loop, and the loop with the signals computed from the logs
+  (`logging_cost`);
 - E4 with the rendered camera, 8 s, no recording: the loop's real-time
   factor; and the rendered camera's cost per frame (render, detection + PnP);
 - `cdpr-drake reproduce` as a whole process, geometric and rendered (not
@@ -17,6 +20,9 @@
 - the robot as built: the plant's derivative with swivel pulleys and with
   heavy sagging cables against the straight-cable plant (`as_built_cost`);
 - the cost of the Meshcat recording (visualizer.measure_recording_cost);
+- the example sweep on 1 and 2 local workers: samples per minute over the
+  sample phase, and the fixed cost before the first sample
+  (`sweep_scaling`);
 - how soon SIGTERM stops `cdpr-drake run`, paced at a millionth of real time
   and unpaced (`stop_latency`).
 
@@ -168,6 +174,10 @@ TARGETS = {
     # heavy cables, against the straight-cable plant's, in the same Simulator.
     "as_built_pulleys_ratio": ("<=", 1.3),
     "as_built_sag_ratio": ("<=", 2.0),
+    # The example sweep: samples per minute over the sample phase on 2 local
+    # workers against 1, and the time before its first sample starts.
+    "sweep_scaling": (">=", 1.8),
+    "sweep_fixed_cost_s": ("<=", 3.0),
     # SIGTERM to a stopped run, its files written, whatever its pacing.
     "stop_latency_s": ("<=", 1.0),
 }
@@ -286,6 +296,42 @@ def logging_cost(duration: float = E4_DURATION_S, repeat: int = 3) -> dict:
         "logging_500hz_ratio": fine["loop_s"] / base["loop_s"],
         "with_signals_ratio": fine["with_signals_s"] / base["with_signals_s"],
     }
+
+
+SWEEP_SPEC = "e4_kc_slack"  # the example sweep
+
+
+def sweep_scaling(spec=None) -> dict:
+    """The example sweep (analysis/sweeps/SWEEP_SPEC, or the SweepSpec
+    `spec`) on 1 and then 2 local worker processes, each into a fresh
+    folder: samples per minute over the sample phase (sweep.json: the first
+    sample started to the last finished), their ratio, and the fixed cost
+    before the first sample (worker start-up included), from the sweep's
+    start."""
+    from analysis.sweep import load_spec, spec_path, sweep
+
+    spec = spec or load_spec(spec_path(SWEEP_SPEC))
+    r = {"spec": spec.name}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            rows = sweep(spec, Path(tmp) / "sweep", workers=workers, plots=False)
+            whole = time.perf_counter() - start
+            meta = json.loads((Path(tmp) / "sweep" / "sweep.json").read_text())
+        phase = meta["last_sample_finished_s"] - meta["first_sample_started_s"]
+        ok = sum(row["status"] == "ok" for row in rows)
+        r[f"workers_{workers}"] = {
+            "samples": len(rows),
+            "ok": ok,
+            "sample_phase_s": phase,
+            "samples_per_min": 60.0 * len(rows) / phase,
+            "fixed_cost_s": meta["first_sample_started_s"],
+            "whole_s": whole,
+        }
+    one, two = r["workers_1"], r["workers_2"]
+    r["sweep_scaling"] = two["samples_per_min"] / one["samples_per_min"]
+    r["sweep_fixed_cost_s"] = max(one["fixed_cost_s"], two["fixed_cost_s"])
+    return r
 
 
 def _cli() -> list[str]:
@@ -1360,6 +1406,24 @@ def run_benchmarks(repeat: int = 3, quick: bool = False, stream=print) -> dict:
     stream(
         f"  {'Drake (integrator, events, caches, C++ systems)':24s} "
         f"{1e3 * lp['drake_s']:7.1f} ms  {100 * lp['drake_share']:4.1f} %"
+    )
+
+    r["sweep"] = sw = sweep_scaling()
+    r["sweep_scaling"] = sw["sweep_scaling"]
+    r["sweep_fixed_cost_s"] = sw["sweep_fixed_cost_s"]
+    one, two = sw["workers_1"], sw["workers_2"]
+    stream(
+        f"sweep {sw['spec']} ({one['samples']} samples, local workers), samples per "
+        f"minute over the sample phase: 1 worker {one['samples_per_min']:.0f} "
+        f"({one['sample_phase_s']:.1f} s), 2 workers {two['samples_per_min']:.0f} "
+        f"({two['sample_phase_s']:.1f} s), ratio {sw['sweep_scaling']:.2f}: "
+        + verdict("sweep_scaling", sw["sweep_scaling"])
+    )
+    stream(
+        f"  before the first sample (workers started): {one['fixed_cost_s']:.2f} s "
+        f"and {two['fixed_cost_s']:.2f} s: "
+        + verdict("sweep_fixed_cost_s", sw["sweep_fixed_cost_s"])
+        + f"; whole sweeps {one['whole_s']:.1f} s and {two['whole_s']:.1f} s"
     )
 
     cost = measure_recording_cost(repeat=max(1, repeat - 1))

@@ -689,8 +689,16 @@ class _Table:
         self.worker_pids: list[int] = []
         self.running: dict[str, int] = {}
         self.start = time.perf_counter()
+        # The sample phase (s from the start): the first sample started, the
+        # last finished; its rate is what more workers buy.
+        self.first_started = self.last_finished = None
 
     def set(self, sample: Sample, row: dict) -> None:
+        now = time.perf_counter() - self.start
+        if row.get("status") == "running" and self.first_started is None:
+            self.first_started = now
+        elif row.get("status") in FINISHED:
+            self.last_finished = now
         self.rows[sample.name] = row
         self.write()
 
@@ -721,6 +729,8 @@ class _Table:
                 "worker_pids": self.worker_pids,
                 "running": self.running,
                 "wall_time_s": time.perf_counter() - self.start,
+                "first_sample_started_s": self.first_started,
+                "last_sample_finished_s": self.last_finished,
             },
         )
 

@@ -11,6 +11,7 @@ from analysis.bench import (
     floor,
     logging_cost,
     loop_profile,
+    sweep_scaling,
     trajectory_error,
     verdict,
 )
@@ -42,6 +43,26 @@ def test_logging_cost_logs_at_both_rates_with_the_same_steps():
     assert c["fine"]["derivative_evaluations"] == c["base"]["derivative_evaluations"]
     assert np.isclose(
         c["logging_500hz_ratio"], c["fine"]["loop_s"] / c["base"]["loop_s"]
+    )
+
+
+def test_sweep_scaling_times_the_sample_phase_on_1_and_2_workers():
+    from analysis.sweep import GridAxis, SweepSpec
+
+    spec = SweepSpec(
+        name="tiny",
+        overrides=["duration_s=0.2"],
+        grid=[GridAxis(key="slack_m", values=[0.02, 0.04, 0.06])],
+    )
+    r = sweep_scaling(spec)
+    for workers in (1, 2):
+        w = r[f"workers_{workers}"]
+        assert w["samples"] == w["ok"] == 3
+        assert 0 < w["fixed_cost_s"] < w["fixed_cost_s"] + w["sample_phase_s"]
+        assert w["fixed_cost_s"] + w["sample_phase_s"] <= w["whole_s"]
+    assert np.isclose(
+        r["sweep_scaling"],
+        r["workers_2"]["samples_per_min"] / r["workers_1"]["samples_per_min"],
     )
 
 
