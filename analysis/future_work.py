@@ -15,10 +15,11 @@ can give that answer:
    4 cm and 8 cm of slack do slacken cables (tda pretension at 60 N, where
    the max-min pretension stretches the cables by 2–4 cm); VS alone,
    VS + TCA and VS + the TDA-based correction.
-3. `cogiro`: the CoGiRo-class 15 × 11 × 6 m robot (robots/cogiro.yaml and
-   its E4 scenario, whose τ_t comes from the workspace tool) with heavy
-   sagging cables; VS alone and VS + TCA at 4 and 8 cm of slack, the same
-   without sag, and a 30 s run.
+3. `cogiro`: CoGiRo, 15 × 11 × 6 m, as CASPR's model library gives it
+   (robots/cogiro_caspr.yaml, read by import-caspr; its E4 scenario by the
+   rule for any robot, τ_t CASPR's force_min, inside the static feasible
+   workspace along the path) with heavy sagging cables; VS alone and
+   VS + TCA at 4 and 8 cm of slack, the same without sag, and a 30 s run.
 
 `future_work(out)` writes:
 
@@ -95,6 +96,18 @@ CUBE_PRETENSION = ("pretension=tda", "tda.tau_ref_N=60", "tda.tau_lb_N=10")
 # about 0.040 kg/m (rope makers' data: 2.7 lb per 100 ft for a 5/16 in HMPE
 # braid).
 COGIRO_SAG = ("robot.cable_mass_per_length_kg_per_m=[0.04]",)
+# CoGiRo's own geometry, mass and inertia (CASPR's model). The study's
+# findings were written for the CoGiRo-class stand-in (robots/cogiro.yaml:
+# ACROBOT's layout scaled to CoGiRo's frame) and kept, thresholds and all,
+# when the study moved to this robot.
+COGIRO_E4 = "cogiro_caspr_E4"
+# What changed in a study after its findings were written, for its report.
+ROBOT_CHANGED = {
+    "cogiro": "The robot changed after these findings were written: they were "
+    "fixed, thresholds and all, for the CoGiRo-class stand-in (robots/"
+    "cogiro.yaml, ACROBOT's layout scaled to CoGiRo's frame) and are kept "
+    "unchanged for CoGiRo as CASPR's model gives it."
+}
 
 
 def _mode(mode: str) -> tuple:
@@ -125,12 +138,12 @@ def run_plan(quick: bool = False) -> dict:
     for slack_cm in (4, 8):
         for mode in ("none", "tca"):
             cogiro[f"sag_slack{slack_cm}_{mode}"] = (
-                "cogiro_E4",
+                COGIRO_E4,
                 COGIRO_SAG + (f"slack_m={slack_cm / 100}",) + _mode(mode),
             )
-    cogiro["straight_slack4_tca"] = ("cogiro_E4", ("slack_m=0.04",) + _mode("tca"))
+    cogiro["straight_slack4_tca"] = (COGIRO_E4, ("slack_m=0.04",) + _mode("tca"))
     cogiro["sag_long_tca"] = (
-        "cogiro_E4",
+        COGIRO_E4,
         COGIRO_SAG + ("slack_m=0.04", "duration_s=30") + _mode("tca"),
     )
     # The TDA's gain doubled, still under the monotone bound l / (EA T) of
@@ -952,7 +965,7 @@ def _save(fig, path: Path) -> Path:
 TITLES = {
     "acrobot": "1. ACROBOT made real (E1–E6)",
     "cube": "2. A fully-constrained CDPR (the cube)",
-    "cogiro": "3. A large-scale CDPR with elastic, sagging cables (CoGiRo-class)",
+    "cogiro": "3. A large-scale CDPR with elastic, sagging cables (CoGiRo)",
 }
 
 LEAVES_OUT = (
@@ -965,10 +978,11 @@ LEAVES_OUT = (
     "rope makers' data, named in analysis/future_work.py); the image "
     "processing's own noise and failure modes (geometric camera); cable–cable "
     "and cable–platform contact (detected, not simulated). The cube is a "
-    "stand-in, not a built robot; the CoGiRo-class robot is ACROBOT's layout "
-    "scaled to CoGiRo's frame, not CoGiRo's measured geometry (CASPR's own "
-    "CoGiRo files are not in this repository; the test fixture of that name "
-    "is not CoGiRo's data)."
+    "stand-in, not a built robot. CoGiRo is CASPR's model of it (geometry, "
+    "mass, inertia, force range), not measurements of the robot as built; its "
+    "cables' stiffness and damping, winches and sensors are assumptions "
+    "(robots/cogiro_caspr.yaml), and so are its camera, tag and goal (the "
+    "rule for any robot)."
 )
 
 
@@ -1049,8 +1063,8 @@ def discussion(r: Runs) -> list[str]:
     if r.has(*keys):
         k = "cogiro/sag_slack4_none"
         out.append(
-            "**A large-scale CDPR with sagging cables.** On the CoGiRo-class "
-            "robot with 8 mm HMPE cables (0.04 kg/m), a cable given 4 cm of "
+            "**A large-scale CDPR with sagging cables.** On CoGiRo (CASPR's "
+            "model) with 8 mm HMPE cables (0.04 kg/m), a cable given 4 cm of "
             "slack still pulls "
             + ", ".join(f"{v:.0f} N" for v in r.true_tension(k)[0, :2])
             + " with its own weight at the platform, far below τ_t = "
@@ -1132,7 +1146,9 @@ def report_text(r: Runs, rows: list[dict], settings: str, figures: list[Path]) -
             lines.append(
                 f"- Not fixed in advance: «{x['question']}» was {x['changed']}."
             )
-        if changed:
+        if study in ROBOT_CHANGED:
+            lines.append(f"- {ROBOT_CHANGED[study]}")
+        if changed or study in ROBOT_CHANGED:
             lines.append("")
         for p in figures:
             if p.stem.endswith(study):

@@ -186,6 +186,19 @@ def test_cogiro_as_written_with_products_of_inertia():
     assert load_robot(f"caspr:{COGIRO}").num_cables == 8
 
 
+def test_the_shipped_cogiro_is_casprs_model_as_imported():
+    """robots/cogiro_caspr.yaml keeps the import's geometry, mass, inertia,
+    initial pose and force range; only what CASPR lacks is its own."""
+    imported = load_robot(f"caspr:{COGIRO}")
+    shipped = load_robot("cogiro_caspr")
+    for field in ("p_WA", "p_PB", "p_PScm", "I_Scm_P"):
+        np.testing.assert_array_equal(getattr(shipped, field), getattr(imported, field))
+    assert (shipped.mass, shipped.max_tension) == (imported.mass, imported.max_tension)
+    assert (
+        load_robot_config("cogiro_caspr").initial_pose == _config(COGIRO).initial_pose
+    )
+
+
 def test_caroca_pulley_set_as_written():
     model = read_caspr(CAROCA, "with_rotating_pulleys")
     assert model.default_cable_set == "original"
