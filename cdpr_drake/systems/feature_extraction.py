@@ -69,7 +69,8 @@ def _tag_pose(corners_px, K: np.ndarray, p_TQ: np.ndarray):
     return RigidTransform(RotationMatrix(R), tvec.reshape(3))
 
 
-# Layout of the discrete state.
+# Layout of the state vector of an update (`_state_vector`), one discrete
+# group per slice.
 _S, _Z, _TU, _O, _VIS, _X = (
     slice(0, 6),
     slice(6, 7),
@@ -152,42 +153,50 @@ class FeatureExtraction(DiscreteLeafSystem):
                 "corners_visible", 1
             )
 
-        self._state = self.DeclareDiscreteState(self._state_vector(self._X_CdT, 0.0))
-        ticket = {self.discrete_state_ticket(self._state)}
-        self.features_output = self._declare_slice("features", _S, ticket)
-        self.depth_output = self._declare_slice("depth", _Z, ticket)
-        self.theta_u_output = self._declare_slice("theta_u_CdC", _TU, ticket)
-        self.image_point_output = self._declare_slice("image_point", _O, ticket)
-        self.visible_output = self._declare_slice("visible", _VIS, ticket)
+        # One discrete group per output, each a state output port (C++):
+        # a Python output port per signal cost more than the update.
+        x0 = self._state_vector(self._X_CdT, 0.0)
+        layout = [_S, _Z, _TU, _O, _VIS, _X]
+        if self.law == "ibvs":
+            layout += [_CORNERS, _DEPTHS]
+        self._groups = [(sl, self.DeclareDiscreteState(x0[sl])) for sl in layout]
+        index = {sl.start: i for sl, i in self._groups}
+        self._vis_index, self._X_index = index[_VIS.start], index[_X.start]
+        self._S_index, self._TU_index = index[_S.start], index[_TU.start]
+        self.features_output = self.DeclareStateOutputPort("features", index[0])
+        self.depth_output = self.DeclareStateOutputPort("depth", index[_Z.start])
+        self.theta_u_output = self.DeclareStateOutputPort("theta_u_CdC", self._TU_index)
+        self.image_point_output = self.DeclareStateOutputPort(
+            "image_point", index[_O.start]
+        )
+        self.visible_output = self.DeclareStateOutputPort("visible", self._vis_index)
         self.X_CT_output = self.DeclareAbstractOutputPort(
             "X_CT",
             lambda: AbstractValue.Make(RigidTransform()),
             self._calc_X_CT,
-            ticket,
+            {self.discrete_state_ticket(self._X_index)},
         )
         self.features_ibvs_output = self.corner_depths_output = None
         self.features_pbvs_output = None
         if self.law == "ibvs":
-            self.features_ibvs_output = self._declare_slice(
-                "features_ibvs", _CORNERS, ticket
+            self.features_ibvs_output = self.DeclareStateOutputPort(
+                "features_ibvs", index[_CORNERS.start]
             )
-            self.corner_depths_output = self._declare_slice(
-                "corner_depths", _DEPTHS, ticket
+            self.corner_depths_output = self.DeclareStateOutputPort(
+                "corner_depths", index[_DEPTHS.start]
             )
         elif self.law == "pbvs":
             self.features_pbvs_output = self.DeclareVectorOutputPort(
-                "features_pbvs", 6, self._calc_features_pbvs, ticket
+                "features_pbvs",
+                6,
+                self._calc_features_pbvs,
+                {
+                    self.discrete_state_ticket(self._S_index),
+                    self.discrete_state_ticket(self._TU_index),
+                },
             )
         self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, offset, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
-
-    def _declare_slice(self, name, sl, ticket):
-        size = sl.stop - sl.start
-
-        def calc(context, output):
-            output.SetFromVector(context.get_discrete_state(self._state).value()[sl])
-
-        return self.DeclareVectorOutputPort(name, size, calc, ticket)
 
     @property
     def X_CdT(self) -> RigidTransform:
@@ -234,20 +243,23 @@ class FeatureExtraction(DiscreteLeafSystem):
         return detect_tag_corners(self._detector, gray, self._tag_id)
 
     def _update(self, context, discrete_state):
-        x = discrete_state.get_mutable_vector(self._state)
         corners = self.corners(context)
         X_CT = None
         if corners is not None:
             X_CT = _tag_pose(corners, self._K, self._p_TQ)
         if X_CT is None or X_CT.translation()[2] <= 0.0:
-            x.SetAtIndex(_VIS.start, 0.0)  # hold the rest
+            # Hold the rest.
+            discrete_state.get_mutable_vector(self._vis_index).SetAtIndex(0, 0.0)
             return
-        x.SetFromVector(self._state_vector(X_CT, 1.0, corners))
+        x = self._state_vector(X_CT, 1.0, corners)
+        for sl, index in self._groups:
+            discrete_state.get_mutable_vector(index).SetFromVector(x[sl])
 
     def _calc_features_pbvs(self, context, output):
-        x = context.get_discrete_state(self._state).value()
-        output.SetFromVector(np.concatenate([x[_S][0:3], x[_TU]]))
+        s = context.get_discrete_state(self._S_index).value()
+        tu = context.get_discrete_state(self._TU_index).value()
+        output.SetFromVector(np.concatenate([s[0:3], tu]))
 
     def _calc_X_CT(self, context, output):
-        X = context.get_discrete_state(self._state).value()[_X].reshape(3, 4)
+        X = context.get_discrete_state(self._X_index).value().reshape(3, 4)
         output.set_value(RigidTransform(X))
