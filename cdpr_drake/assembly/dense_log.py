@@ -96,9 +96,11 @@ class DenseLog:
     """The logs of `ports` (name -> OutputPort) every `period` s, without
     an event (the module's docstring). Built by `add_dense_log`; the run
     harness calls `start(simulator)` after Simulator.Initialize and
-    `step(root_context)` after every integrator step. `FindLog(root_context)`
+    `step(root_context)` after every integrator step (with a Simulator of
+    one's own: `attach(simulator)` before Initialize). `FindLog(root_context)`
     gives the samples up to the context's time: rows in the order of
-    `ports`, each of its size (as add_loggers' one VectorLogSink)."""
+    `ports`, each of its size (as add_loggers' one VectorLogSink); nothing
+    before it is started."""
 
     def __init__(
         self,
@@ -159,6 +161,21 @@ class DenseLog:
         self._T.append(root.get_time())
         self._X.append(root.get_continuous_state_vector().CopyToVector())
         self._seg.append(0)
+
+    def attach(self, simulator) -> None:
+        """Feeds the log from `simulator`'s monitor, for a Simulator of one's
+        own (the run harness calls start and step itself): call before
+        Simulator.Initialize, whose monitor call starts the log. Replaces
+        the simulator's monitor."""
+
+        def monitor(root_context):
+            if self.simulator is None:
+                self.start(simulator)
+            else:
+                self.step(root_context)
+
+        self.simulator = None
+        simulator.set_monitor(monitor)
 
     def _num_updates(self) -> int:
         s = self.simulator

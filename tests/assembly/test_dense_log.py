@@ -78,10 +78,9 @@ def _simulate(period, duration=2.0, dense=True):
     integrator = simulator.get_mutable_integrator()
     integrator.set_maximum_step_size(0.05)
     integrator.set_target_accuracy(1e-6)
-    simulator.Initialize()
     if log is not None:
-        log.start(simulator)
-        simulator.set_monitor(lambda context: log.step(context))
+        log.attach(simulator)  # a Simulator of one's own, not the run harness
+    simulator.Initialize()
     simulator.AdvanceTo(duration)
     root = simulator.get_context()
     return (
