@@ -87,6 +87,8 @@ EFFECTS = {
 ALL_EFFECTS = tuple(o for e in EFFECTS.values() for o in e)
 PAPER_EXPERIMENTS = ("E1", "E2", "E3", "E4", "E5", "E6")
 POSE_ERROR_EXPERIMENTS = ("E1", "E2", "E4")
+# Other draws of the model errors for the real truth of E1, E2, E4.
+OTHER_SEEDS = (1, 2, 3, 4)
 
 # The cube: the tda pretension (tensions closest to 60 N, all >= 10 N)
 # instead of the scenario's max-min one, which drives one cable to 200 N and
@@ -127,6 +129,8 @@ def run_plan(quick: bool = False) -> dict:
     for e in POSE_ERROR_EXPERIMENTS:
         for effect, overrides in EFFECTS.items():
             acrobot[f"{e}_{effect}"] = (e, overrides)
+        for seed in OTHER_SEEDS:
+            acrobot[f"{e}_real_seed{seed}"] = (e, ALL_EFFECTS + (f"seed={seed}",))
     cube = {}
     for slack_cm in (4, 8):
         for mode in ("none", "tca", "tda"):
@@ -422,6 +426,25 @@ def _pose_error_cell(r: Runs, key: str) -> str:
     )
 
 
+def _in_band(r: Runs, key: str) -> bool:
+    return _in(r.m(key, "final_pose_error_m"), PAPER_POSE_BAND_M) and _in(
+        r.m(key, "final_pose_error_deg"), PAPER_POSE_BAND_DEG
+    )
+
+
+def _in_band_count(r: Runs, keys) -> int:
+    return sum(_in_band(r, k) for k in keys)
+
+
+def _seed_spread(r: Runs, keys) -> str:
+    cm = [100 * r.m(k, "final_pose_error_m") for k in keys]
+    deg = [r.m(k, "final_pose_error_deg") for k in keys]
+    return (
+        f"{min(cm):.1f}–{max(cm):.1f} cm, {min(deg):.1f}–{max(deg):.1f}°; "
+        f"in the band in {_in_band_count(r, keys)} of {len(keys)}"
+    )
+
+
 def _effect_table(r: Runs, e: str) -> str:
     cells = [f"nominal {_pose_error_cell(r, f'acrobot/{e}_nominal')}"]
     for effect in (*EFFECTS, "real"):
@@ -490,6 +513,24 @@ def _acrobot_findings() -> list:
                     _additivity(r, e)[0] * _additivity(r, e)[1] > 0
                     and 0.5 <= _additivity(r, e)[0] / _additivity(r, e)[1] <= 2.0
                 ),
+            )
+        )
+    for e in POSE_ERROR_EXPERIMENTS:
+        keys = (f"acrobot/{e}_real",) + tuple(
+            f"acrobot/{e}_real_seed{k}" for k in OTHER_SEEDS
+        )
+        rows.append(
+            _finding(
+                "acrobot",
+                f"Over {len(keys)} draws of the model errors (seeds 0–"
+                f"{OTHER_SEEDS[-1]}), does {e}'s pose error with the real-robot "
+                "truth reach the paper's about 3 cm / 2°?",
+                "1.5–6 cm and 1–4° in at least 3 of the 5 draws",
+                keys,
+                lambda r, keys=keys: _seed_spread(r, keys),
+                lambda r, keys=keys: _in_band_count(r, keys) >= 3,
+                changed="added after the one-seed runs above, to see whether "
+                "another draw of the model errors closes the gap",
             )
         )
     rows.append(
