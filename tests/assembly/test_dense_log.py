@@ -5,7 +5,10 @@ log event would see it, the samples at the events' instants those of a
 VectorLogSink there bit for bit, and the integrator's steps untouched; a
 held port that reads the continuous state is refused. On E4: a run logging
 at 500 Hz meets the 25 Hz run at every common instant, bit for bit, with
-the same integrator steps."""
+the same integrator steps (heavy cables: their tensions to the catenary
+solver's tolerance)."""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +21,7 @@ from cdpr_drake.model.scenario import load_scenario
 from cdpr_drake.simulation.closed_loop import setup_run
 from cdpr_drake.simulation.harness import simulate_to_outcome
 
+ROBOTS = Path(__file__).resolve().parents[2] / "cdpr_drake" / "robots"
 OMEGA = 3.0
 EVENT_PERIOD = 0.1
 
@@ -123,8 +127,8 @@ def test_a_held_port_that_reads_the_continuous_state_is_refused():
         log.start(simulator)
 
 
-def _e4(rate=None):
-    overrides = ["duration_s=2.0", "record=false"]
+def _e4(rate=None, extra=()):
+    overrides = ["duration_s=2.0", "record=false", *extra]
     if rate is not None:
         overrides.append(f"log_rate_hz={rate}")
     setup, _ = setup_run(load_scenario("E4", overrides))
@@ -144,3 +148,20 @@ def test_e4_at_500_hz_meets_the_25_hz_log_at_every_common_instant():
             np.testing.assert_array_equal(fine[name][::20], v, err_msg=name)
         else:
             np.testing.assert_array_equal(fine[name], v, err_msg=name)
+
+
+def test_heavy_cables_meet_at_the_common_instants_to_newtons_tolerance(tmp_path):
+    # The tensions come from a copy of the plant, whose catenary solves start
+    # from its own last solutions: equal to the solver's tolerance, not bit
+    # for bit; everything else is.
+    robot = Path(ROBOTS, "acrobot.yaml").read_text()
+    path = tmp_path / "heavy.yaml"
+    path.write_text(robot + "\ncable_mass_per_length_kg_per_m: [0.0025]\n")
+    extra = [f"robot={path}", "duration_s=1.0"]
+    coarse, evaluations = _e4(extra=extra)
+    fine, fine_evaluations = _e4(500, extra=extra)
+    assert fine_evaluations == evaluations
+    for name in ("tension_true", "tension_winch"):
+        np.testing.assert_allclose(fine[name][::20], coarse[name], rtol=0, atol=1e-6)
+    for name in ("p_WP", "cable_length", "tension_measured", "features"):
+        np.testing.assert_array_equal(fine[name][::20], coarse[name], err_msg=name)
