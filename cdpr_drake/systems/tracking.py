@@ -6,7 +6,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 
 from cdpr_drake.common.errors import non_negative_number
-from cdpr_drake.model.camera import CameraConfig, project_tag_corners, tag_in_view
+from cdpr_drake.model.camera import CameraConfig
+from cdpr_drake.model.tag import tag_corners_T
 from cdpr_drake.model.tracking import Track
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 
@@ -76,6 +77,12 @@ class TwoTagCamera(DiscreteLeafSystem):
         self._sigma = config.pixel_noise_std_px
         self._seed = config.seed
         self._period = config.period_s
+        # Constants of every frame (as camera.GeometricCamera's): the corners
+        # in T as the 3×4 RigidTransform.multiply takes, the intrinsics.
+        self._p_TQ = np.asfortranarray(tag_corners_T(self._tag_size).T)
+        self._fc = tuple(
+            float(v) for v in (*self._K[:2, :2].diagonal(), *self._K[:2, 2])
+        )
         rt = AbstractValue.Make(RigidTransform())
         self.X_WP_input = self.DeclareAbstractInputPort("X_WP", rt)
         self.X_WT_input = self.DeclareAbstractInputPort("X_WT", rt.Clone())
@@ -102,14 +109,35 @@ class TwoTagCamera(DiscreteLeafSystem):
         return (X_WP @ self._X_PC).inverse() @ X_WT
 
     def _frame(self, X_CT, margin, k, tag):
-        """(corners (8), True) if visible, else None."""
-        if not tag_in_view(X_CT, self._K, *self._size, self._tag_size, margin):
+        """The corners (8) if the tag is in view (model.camera.tag_in_view
+        with `margin`), else None. tag_in_view and project_tag_corners in
+        one pass, with one projection and scalar arithmetic on the 4
+        corners: the same operations as their numpy forms, so the same
+        pixels (as camera.GeometricCamera)."""
+        (r00, r01, r02, tx), (r10, r11, r12, ty), (r20, r21, r22, tz) = (
+            X_CT.GetAsMatrix34().tolist()
+        )
+        # The printed face towards the camera, every corner in front of it.
+        if not tx * r02 + ty * r12 + tz * r22 < 0.0:
             return None
-        uv, _ = project_tag_corners(X_CT, self._K, self._tag_size)
+        corners = X_CT.multiply(self._p_TQ).T.tolist()  # p_CQ, 4×3
+        if not all(z > 0.0 for _, _, z in corners):
+            return None
+        fx, fy, cx, cy = self._fc
+        width, height = self._size
+        lo = -0.5 + margin
+        u_max, v_max = width - 0.5 - margin, height - 0.5 - margin
+        uv = []
+        for X, Y, Z in corners:
+            u, v = X / Z * fx + cx, Y / Z * fy + cy
+            if not (lo <= u <= u_max and lo <= v <= v_max):
+                return None
+            uv += (u, v)
+        uv = np.array(uv)
         if self._sigma > 0:
             rng = np.random.default_rng([self._seed, k, tag])
-            uv = uv + rng.normal(0.0, self._sigma, uv.shape)
-        return uv.reshape(-1)
+            uv = uv + rng.normal(0.0, self._sigma, (4, 2)).ravel()
+        return uv
 
     def _update(self, context, state):
         X_WP = self.X_WP_input.Eval(context)
