@@ -26,6 +26,7 @@ ports, or put its own system in the place of one of them.
                              diagram's events do not make
     robot_dense_spec         how a DenseLog computes the cable robot's
                              continuous signals (state, lengths, tensions)
+    attach_loggers           a Simulator of one's own feeds the DenseLogs
     export_outputs           the named ports as the diagram's output ports
 
 The parts take the scenario's values; none reads a module global.
@@ -42,7 +43,7 @@ from pydrake.systems.primitives import (
     VectorLogSink,
 )
 
-from cdpr_drake.assembly.dense_log import DenseSpec, add_dense_log
+from cdpr_drake.assembly.dense_log import DenseLog, DenseSpec, add_dense_log
 from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.camera import CameraConfig, pose_config
 from cdpr_drake.model.faults import CAMERA_KINDS, SENSOR_KINDS, WINCH_KINDS
@@ -699,6 +700,19 @@ def add_loggers(
         loggers[port_name] = PortLogger(sink, rows, f"log_{port_name}")
         start += size
     return loggers
+
+
+def attach_loggers(loggers: dict, simulator) -> None:
+    """For a Simulator of one's own (not the run harness): feeds the
+    DenseLogs among add_loggers' `loggers` from the simulator's monitor
+    (DenseLog.attach; call before Simulator.Initialize). Does nothing for
+    logs through a VectorLogSink, which need no feeding."""
+    dense = {id(v.sink): v.sink for v in loggers.values()}
+    dense = [log for log in dense.values() if isinstance(log, DenseLog)]
+    if len(dense) > 1:
+        raise ValueError("attach_loggers: one DenseLog per Simulator monitor")
+    for log in dense:
+        log.attach(simulator)
 
 
 def _whole_multiple(period: float, event_period: float | None) -> bool:

@@ -150,6 +150,27 @@ def test_e4_at_500_hz_meets_the_25_hz_log_at_every_common_instant():
             np.testing.assert_array_equal(fine[name], v, err_msg=name)
 
 
+def test_a_plain_simulator_feeds_the_loggers_once_attached():
+    from pydrake.systems.analysis import ApplySimulatorConfig
+
+    from cdpr_drake.assembly.closed_loop import make_diagram, settled_context
+    from cdpr_drake.assembly.parts import attach_loggers
+
+    overrides = ["duration_s=0.4", "record=false", "log_rate_hz=500"]
+    scenario = load_scenario("E4", overrides)
+    diagram, h = make_diagram(scenario)
+    simulator = Simulator(diagram, settled_context(diagram, h))
+    ApplySimulatorConfig(scenario.simulator, simulator)
+    attach_loggers(h.loggers, simulator)
+    simulator.AdvanceTo(scenario.duration_s)
+    log = h.loggers["tension_true"].FindLog(simulator.get_context())
+    assert log.num_samples() == 201 and log.data().shape == (8, 201)
+    np.testing.assert_array_equal(
+        log.data()[:, -1],
+        diagram.GetOutputPort("tension_true").Eval(simulator.get_context()),
+    )
+
+
 def test_heavy_cables_meet_at_the_common_instants_to_newtons_tolerance(tmp_path):
     # The tensions come from a copy of the plant, whose catenary solves start
     # from its own last solutions: equal to the solver's tolerance, not bit
