@@ -12,11 +12,12 @@ the last chunk: at most about a second of wall time is lost. The two sinks:
 - `LoggedSignals`: Drake VectorLogSinks in the diagram (E-type runs, the
   plant demo), or a DenseLog (assembly/dense_log.py: a log at a rate the
   controller's events do not make, computed from every step's end, which
-  the sink starts and feeds after every step). Each chunk holds every field of signals.npz for its samples,
-  the derived ones (p_WP from the state, stability_min_eig, n_taut, ...)
-  computed from the chunk's logged rows as it is written; closing reads the
-  whole logs into signals.npz as before (the run directory then drops the
-  chunks, which signals.npz supersedes).
+  the sink starts and feeds after every step). Each chunk holds every
+  field of signals.npz for its samples, the derived ones (p_WP from the
+  state, stability_min_eig, n_taut, ...) computed from the chunk's logged
+  rows as it is written; closing reads the whole logs into signals.npz as
+  before (the run directory then drops the chunks, which signals.npz
+  supersedes).
 - `StreamedSignals`: a StreamLogger in the diagram that writes its chunks
   itself (tracking); streaming and closing flush its buffer, and closing
   fsyncs the chunks.
