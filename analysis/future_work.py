@@ -38,6 +38,7 @@ so and the report prints it.
 """
 
 import concurrent.futures
+import json
 import math
 import multiprocessing
 import os
@@ -103,6 +104,9 @@ COGIRO_SAG = ("robot.cable_mass_per_length_kg_per_m=[0.04]",)
 # ACROBOT's layout scaled to CoGiRo's frame) and kept, thresholds and all,
 # when the study moved to this robot.
 COGIRO_E4 = "cogiro_caspr_E4"
+# The paper's Sec. IV-D on CoGiRo: a mobile robot's tag round a track.
+COGIRO_TRACKING = "tracking_cogiro"
+TRACKING_SCENARIOS = (COGIRO_TRACKING,)
 # What changed in a study after its findings were written, for its report.
 ROBOT_CHANGED = {
     "cogiro": "The robot changed after these findings were written: they were "
@@ -146,6 +150,8 @@ def run_plan(quick: bool = False) -> dict:
                 COGIRO_SAG + (f"slack_m={slack_cm / 100}",) + _mode(mode),
             )
     cogiro["straight_slack4_tca"] = (COGIRO_E4, ("slack_m=0.04",) + _mode("tca"))
+    for mode in ("tca", "none"):
+        cogiro[f"tracking_{mode}"] = (COGIRO_TRACKING, COGIRO_SAG + _mode(mode))
     cogiro["sag_long_tca"] = (
         COGIRO_E4,
         COGIRO_SAG + ("slack_m=0.04", "duration_s=30") + _mode("tca"),
@@ -188,11 +194,17 @@ def _worker_init() -> None:
 
 
 def run_one(scenario: str, overrides, out) -> dict:
-    """Simulates one run into `out`; returns its meta.json (or the failure)."""
+    """Simulates one run into `out` (a tracking run for a tracking scenario);
+    returns its meta.json (or the failure)."""
     from cdpr_drake.model.scenario import load_scenario
+    from cdpr_drake.model.tracking import load_tracking_scenario
     from cdpr_drake.simulation.closed_loop import run
+    from cdpr_drake.simulation.tracking import run_tracking
 
     try:
+        if scenario in TRACKING_SCENARIOS:
+            run_tracking(load_tracking_scenario(scenario, list(overrides)), out)
+            return json.loads((Path(out) / "meta.json").read_text())
         return run(load_scenario(scenario, list(overrides)), out, meshcat=None).meta
     except Exception as e:  # the run directory says so too
         return {"status": "failed", "failure": str(e)}
@@ -201,6 +213,7 @@ def run_one(scenario: str, overrides, out) -> dict:
 def run_study_runs(out, plan: dict, common=(), jobs=None) -> dict:
     """Runs every run of `plan` into out/study/run, `jobs` at a time."""
     from cdpr_drake.model.scenario import load_scenario
+    from cdpr_drake.model.tracking import load_tracking_scenario
 
     tasks = [
         (study, name, scenario, tuple(common) + tuple(overrides))
@@ -208,7 +221,10 @@ def run_study_runs(out, plan: dict, common=(), jobs=None) -> dict:
         for name, (scenario, overrides) in runs.items()
     ]
     for _, _, scenario, overrides in tasks:  # bad input fails here, once
-        load_scenario(scenario, list(overrides))
+        if scenario in TRACKING_SCENARIOS:
+            load_tracking_scenario(scenario, list(overrides))
+        else:
+            load_scenario(scenario, list(overrides))
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
     metas = {}
     if jobs == 1:
@@ -265,6 +281,22 @@ def physics_check(run_dir) -> dict:
 STATE_SIGNALS = ("quat_WP", "p_WP", "w_WP", "v_WP")
 
 
+def platform_states(s: dict) -> np.ndarray:
+    """The logged platform states (N × 13, CablePlant's order)."""
+    if "state" in s:
+        return np.asarray(s["state"], dtype=float)
+    return np.column_stack([np.asarray(s[n], dtype=float) for n in STATE_SIGNALS])
+
+
+def tracking_metrics(run_dir: Path, meta: dict) -> dict:
+    """A tracking run's metrics.json and its laps, with its status."""
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    metrics["laps"] = json.loads((run_dir / "laps.json").read_text())["laps"]
+    metrics["status"] = meta.get("status")
+    metrics["failure"] = meta.get("failure") or metrics.get("failure_reason")
+    return metrics
+
+
 def zero_text(z: dict) -> str:
     """Runs.zero_tensions in words."""
     if not z["count"]:
@@ -293,6 +325,11 @@ class Runs:
                     continue
                 key = f"{study}/{run_dir.name}"
                 meta, s = read_run(run_dir)
+                if (run_dir / "laps.json").is_file():  # a tracking run
+                    self.meta[key], self.signals[key] = meta, s
+                    self.metrics[key] = tracking_metrics(run_dir, meta)
+                    self.physics[key] = physics_check(run_dir)
+                    continue
                 stability = stability_offline(meta, s)
                 metrics = metrics_from_signals(meta, s, stability)
                 metrics["status"] = meta.get("status")
@@ -344,13 +381,14 @@ class Runs:
             return found
         robot = robot_from_meta(self.meta[key]["robot"])
         plant = CablePlant(robot.with_changes(cable_damping_Ns_per_m=[0.0]))
-        parts = [np.asarray(s[n], dtype=float) for n in STATE_SIGNALS]
-        pulls = []
-        for k, i in zip(rows, columns, strict=True):
-            x = np.concatenate([p[k] for p in parts])
-            pulls.append(plant.cable_forces(x, s["cable_length"][k])[i][3])
-        pulls = np.asarray(pulls)
-        speed = np.linalg.norm(np.asarray(s["v_WP"], dtype=float)[rows], axis=1)
+        x = platform_states(s)
+        pulls = np.asarray(
+            [
+                plant.cable_forces(x[k], s["cable_length"][k])[i][3]
+                for k, i in zip(rows, columns, strict=True)
+            ]
+        )
+        speed = np.linalg.norm(x[rows, 10:13], axis=1)
         found.update(
             dynamic=int(np.sum(pulls > 0.0)),
             pull_N=(float(pulls.min()), float(pulls.max())),
@@ -848,7 +886,42 @@ def _cogiro_findings() -> list:
             lambda r: r.ended_ok(k) and r.m(k, "converged") and r.taut_at_end(k) == 8,
         )
     )
+    for mode, label in (("tca", "VS + TCA"), ("none", "VS alone")):
+        k = f"cogiro/tracking_{mode}"
+        rows.append(
+            _finding(
+                "cogiro",
+                f"Tracking a mobile robot's tag with sagging cables, {label}: "
+                "does it complete every lap (the paper's Sec. IV-D, where VS "
+                "alone failed by slack in lap 29 on ACROBOT)?",
+                "status ok and every requested lap completed",
+                (k,),
+                lambda r, k=k: _tracking_cell(r, k),
+                lambda r, k=k: (
+                    r.ended_ok(k)
+                    and r.m(k, "laps_completed") == r.m(k, "laps_requested")
+                ),
+                changed="added with the tracking runs, after the study's other "
+                "runs had been looked at",
+            )
+        )
     return rows
+
+
+def _tracking_cell(r: Runs, key: str) -> str:
+    laps = r.m(key, "laps")
+    failure = r.m(key, "failure")
+    lost = max(lap["stability_lost_fraction"] for lap in laps)
+    below = max(lap["slack_time_fraction"] for lap in laps)
+    return (
+        f"{r.m(key, 'status')}"
+        + (f" ({failure})" if failure else "")
+        + f", {r.m(key, 'laps_completed')} of {r.m(key, 'laps_requested')} laps; "
+        f"pose estimate {100 * r.m(key, 'pose_error_mean_m'):.1f} cm off on "
+        f"average; up to {max(lap['max_slack_cables'] for lap in laps)} cable(s) "
+        f"below τ_t at once and some cable below it {below:.0%} of a lap at most; "
+        f"Π > 0 lost {lost:.0%} of a lap at most"
+    )
 
 
 def _physics_failures(r: Runs, failing: list) -> str:
@@ -958,7 +1031,9 @@ def write_figures(r: Runs, out_dir) -> list[Path]:
         keys = [k for k in r.metrics if k.startswith(study + "/")]
         if not keys:
             continue
-        shown = [k for k in keys if "slack8" not in k and "long" not in k]
+        shown = [
+            k for k in keys if not any(w in k for w in ("slack8", "long", "tracking"))
+        ]
         fig, axes = plt.subplots(
             1, len(shown) + 1, figsize=(2.6 * (len(shown) + 1), 3.0), squeeze=False
         )

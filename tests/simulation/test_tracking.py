@@ -187,6 +187,19 @@ def test_short_run_counts_laps_and_writes_its_files(tmp_path):
     assert data["fixed_tag_visible"].any() and data["target_visible"].all()
 
 
+def test_cogiro_tracks_a_lap_with_its_tags_in_view(tmp_path):
+    """The built-in CoGiRo tracking scenario (CASPR's CoGiRo, the track
+    scaled by 10): a lap ends ok, the robot's tag in view all along and the
+    fixed tag seen over part of it."""
+    scenario = load_tracking_scenario("tracking_cogiro", ["laps=1"])
+    assert scenario.robot == "cogiro_caspr"
+    metrics = run_tracking(scenario, tmp_path)
+    assert metrics["status"] == "ok", metrics["failure_reason"]
+    assert metrics["laps_completed"] == 1
+    data = read_chunks(tmp_path / "signals")
+    assert data["target_visible"].all() and data["fixed_tag_visible"].any()
+
+
 def test_the_known_tag_removes_an_estimation_error():
     """Ideal model, the estimator started 3 cm off: the known tag, in view
     from the start, resets the estimate to the truth; without it the dead
