@@ -77,34 +77,113 @@ get_vector(PyObject *obj, Py_buffer *view, Py_ssize_t n, int writable,
 
 /* The plant: CablePlant._dynamics. Writes the 13 derivatives into xdot when
  * xdot is not NULL, the m tensions into tension when that is not NULL. */
-static void
-plant(const double *P, Py_ssize_t m, const double *x, const double *l,
-      double *xdot, double *tension)
+/* The platform's pose from the state x: the unit quaternion, R_WP from it
+ * (row-major) and the vector from P's origin to the CoM, in W. Both plant
+ * laws start from it. */
+typedef struct {
+    double qw, qx, qy, qz;
+    double r[9];
+    double c[3];
+} pose_t;
+
+static inline pose_t
+platform_pose(const double *P, const double *x)
 {
+    pose_t s;
     double qw = x[0], qx = x[1], qy = x[2], qz = x[3];
-    const double px = x[4], py = x[5], pz = x[6];
-    const double wx = x[7], wy = x[8], wz = x[9];
-    const double vx = x[10], vy = x[11], vz = x[12];
     const double n = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz);
     qw = qw * n;
     qx = qx * n;
     qy = qy * n;
     qz = qz * n;
-    /* R_WP from the unit quaternion. */
-    const double r00 = 1 - 2 * (qy * qy + qz * qz);
-    const double r01 = 2 * (qx * qy - qz * qw);
-    const double r02 = 2 * (qx * qz + qy * qw);
-    const double r10 = 2 * (qx * qy + qz * qw);
-    const double r11 = 1 - 2 * (qx * qx + qz * qz);
-    const double r12 = 2 * (qy * qz - qx * qw);
-    const double r20 = 2 * (qx * qz - qy * qw);
-    const double r21 = 2 * (qy * qz + qx * qw);
-    const double r22 = 1 - 2 * (qx * qx + qy * qy);
-    /* From P's origin to the CoM, in W. */
+    s.qw = qw, s.qx = qx, s.qy = qy, s.qz = qz;
+    double *r = s.r;
+    r[0] = 1 - 2 * (qy * qy + qz * qz);
+    r[1] = 2 * (qx * qy - qz * qw);
+    r[2] = 2 * (qx * qz + qy * qw);
+    r[3] = 2 * (qx * qy + qz * qw);
+    r[4] = 1 - 2 * (qx * qx + qz * qz);
+    r[5] = 2 * (qy * qz - qx * qw);
+    r[6] = 2 * (qx * qz - qy * qw);
+    r[7] = 2 * (qy * qz + qx * qw);
+    r[8] = 1 - 2 * (qx * qx + qy * qy);
     const double *com = P + 2;
-    const double cx = r00 * com[0] + r01 * com[1] + r02 * com[2];
-    const double cy = r10 * com[0] + r11 * com[1] + r12 * com[2];
-    const double cz = r20 * com[0] + r21 * com[1] + r22 * com[2];
+    s.c[0] = r[0] * com[0] + r[1] * com[1] + r[2] * com[2];
+    s.c[1] = r[3] * com[0] + r[4] * com[1] + r[5] * com[2];
+    s.c[2] = r[6] * com[0] + r[7] * com[1] + r[8] * com[2];
+    return s;
+}
+
+/* The rigid body's 13 state derivatives from the net cable force f and
+ * torque t about the CoM (W): both plant laws end with it. */
+static inline void
+rigid_body(const double *P, const double *x, const pose_t *s, double fx,
+           double fy, double fz, double tx, double ty, double tz, double *xdot)
+{
+    const double qw = s->qw, qx = s->qx, qy = s->qy, qz = s->qz;
+    const double r00 = s->r[0], r01 = s->r[1], r02 = s->r[2];
+    const double r10 = s->r[3], r11 = s->r[4], r12 = s->r[5];
+    const double r20 = s->r[6], r21 = s->r[7], r22 = s->r[8];
+    const double cx = s->c[0], cy = s->c[1], cz = s->c[2];
+    const double wx = x[7], wy = x[8], wz = x[9];
+    const double vx = x[10], vy = x[11], vz = x[12];
+    /* Euler's equation in P: I ω̇ = τ − ω × I ω. */
+    const double *I = P + 5, *Iinv = P + 14;
+    const double ox = r00 * wx + r10 * wy + r20 * wz; /* ω in P */
+    const double oy = r01 * wx + r11 * wy + r21 * wz;
+    const double oz = r02 * wx + r12 * wy + r22 * wz;
+    const double hx = I[0] * ox + I[1] * oy + I[2] * oz;
+    const double hy = I[3] * ox + I[4] * oy + I[5] * oz;
+    const double hz = I[6] * ox + I[7] * oy + I[8] * oz;
+    const double mx = r00 * tx + r10 * ty + r20 * tz - (oy * hz - oz * hy);
+    const double my = r01 * tx + r11 * ty + r21 * tz - (oz * hx - ox * hz);
+    const double mz = r02 * tx + r12 * ty + r22 * tz - (ox * hy - oy * hx);
+    const double ax_ = Iinv[0] * mx + Iinv[1] * my + Iinv[2] * mz;
+    const double ay_ = Iinv[3] * mx + Iinv[4] * my + Iinv[5] * mz;
+    const double az_ = Iinv[6] * mx + Iinv[7] * my + Iinv[8] * mz;
+    const double alx = r00 * ax_ + r01 * ay_ + r02 * az_; /* ω̇ in W */
+    const double aly = r10 * ax_ + r11 * ay_ + r12 * az_;
+    const double alz = r20 * ax_ + r21 * ay_ + r22 * az_;
+
+    /* Newton at the CoM, then back to P's origin:
+     * a_Po = a_cm − ω̇ × c − ω × (ω × c). */
+    const double inv_m = 1.0 / P[1];
+    const double *g = P + 23;
+    const double acx = fx * inv_m + g[0];
+    const double acy = fy * inv_m + g[1];
+    const double acz = fz * inv_m + g[2];
+    const double wcx = wy * cz - wz * cy;
+    const double wcy = wz * cx - wx * cz;
+    const double wcz = wx * cy - wy * cx;
+
+    /* q̇ = ½ [0; ω_W] ⊗ q for an angular velocity expressed in W. */
+    xdot[0] = -0.5 * (wx * qx + wy * qy + wz * qz);
+    xdot[1] = 0.5 * (wx * qw + wy * qz - wz * qy);
+    xdot[2] = 0.5 * (wy * qw + wz * qx - wx * qz);
+    xdot[3] = 0.5 * (wz * qw + wx * qy - wy * qx);
+    xdot[4] = vx;
+    xdot[5] = vy;
+    xdot[6] = vz;
+    xdot[7] = alx;
+    xdot[8] = aly;
+    xdot[9] = alz;
+    xdot[10] = acx - (aly * cz - alz * cy) - (wy * wcz - wz * wcy);
+    xdot[11] = acy - (alz * cx - alx * cz) - (wz * wcx - wx * wcz);
+    xdot[12] = acz - (alx * cy - aly * cx) - (wx * wcy - wy * wcx);
+}
+
+static void
+plant(const double *P, Py_ssize_t m, const double *x, const double *l,
+      double *xdot, double *tension)
+{
+    const double px = x[4], py = x[5], pz = x[6];
+    const double wx = x[7], wy = x[8], wz = x[9];
+    const double vx = x[10], vy = x[11], vz = x[12];
+    const pose_t s = platform_pose(P, x);
+    const double r00 = s.r[0], r01 = s.r[1], r02 = s.r[2];
+    const double r10 = s.r[3], r11 = s.r[4], r12 = s.r[5];
+    const double r20 = s.r[6], r21 = s.r[7], r22 = s.r[8];
+    const double cx = s.c[0], cy = s.c[1], cz = s.c[2];
 
     double fx = 0.0, fy = 0.0, fz = 0.0; /* net cable force */
     double tx = 0.0, ty = 0.0, tz = 0.0; /* net cable torque about the CoM */
@@ -152,50 +231,7 @@ plant(const double *P, Py_ssize_t m, const double *x, const double *l,
     if (!xdot) {
         return;
     }
-
-    /* Euler's equation in P: I ω̇ = τ − ω × I ω. */
-    const double *I = P + 5, *Iinv = P + 14;
-    const double ox = r00 * wx + r10 * wy + r20 * wz; /* ω in P */
-    const double oy = r01 * wx + r11 * wy + r21 * wz;
-    const double oz = r02 * wx + r12 * wy + r22 * wz;
-    const double hx = I[0] * ox + I[1] * oy + I[2] * oz;
-    const double hy = I[3] * ox + I[4] * oy + I[5] * oz;
-    const double hz = I[6] * ox + I[7] * oy + I[8] * oz;
-    const double mx = r00 * tx + r10 * ty + r20 * tz - (oy * hz - oz * hy);
-    const double my = r01 * tx + r11 * ty + r21 * tz - (oz * hx - ox * hz);
-    const double mz = r02 * tx + r12 * ty + r22 * tz - (ox * hy - oy * hx);
-    const double ax_ = Iinv[0] * mx + Iinv[1] * my + Iinv[2] * mz;
-    const double ay_ = Iinv[3] * mx + Iinv[4] * my + Iinv[5] * mz;
-    const double az_ = Iinv[6] * mx + Iinv[7] * my + Iinv[8] * mz;
-    const double alx = r00 * ax_ + r01 * ay_ + r02 * az_; /* ω̇ in W */
-    const double aly = r10 * ax_ + r11 * ay_ + r12 * az_;
-    const double alz = r20 * ax_ + r21 * ay_ + r22 * az_;
-
-    /* Newton at the CoM, then back to P's origin:
-     * a_Po = a_cm − ω̇ × c − ω × (ω × c). */
-    const double inv_m = 1.0 / P[1];
-    const double *g = P + 23;
-    const double acx = fx * inv_m + g[0];
-    const double acy = fy * inv_m + g[1];
-    const double acz = fz * inv_m + g[2];
-    const double wcx = wy * cz - wz * cy;
-    const double wcy = wz * cx - wx * cz;
-    const double wcz = wx * cy - wy * cx;
-
-    /* q̇ = ½ [0; ω_W] ⊗ q for an angular velocity expressed in W. */
-    xdot[0] = -0.5 * (wx * qx + wy * qy + wz * qz);
-    xdot[1] = 0.5 * (wx * qw + wy * qz - wz * qy);
-    xdot[2] = 0.5 * (wy * qw + wz * qx - wx * qz);
-    xdot[3] = 0.5 * (wz * qw + wx * qy - wy * qx);
-    xdot[4] = vx;
-    xdot[5] = vy;
-    xdot[6] = vz;
-    xdot[7] = alx;
-    xdot[8] = aly;
-    xdot[9] = alz;
-    xdot[10] = acx - (aly * cz - alz * cy) - (wy * wcz - wz * wcy);
-    xdot[11] = acy - (alz * cx - alx * cz) - (wz * wcx - wx * wcz);
-    xdot[12] = acz - (alx * cy - aly * cx) - (wx * wcy - wy * wcx);
+    rigid_body(P, x, &s, fx, fy, fz, tx, ty, tz, xdot);
 }
 
 /* Reads the packed constants; returns m, or -1 with an exception set. */
@@ -835,28 +871,14 @@ static void
 plant_real(const double *P, Py_ssize_t m, const double *x, const double *l,
            double *warm, double *xdot, double *tension, double *tension_winch)
 {
-    double qw = x[0], qx = x[1], qy = x[2], qz = x[3];
     const double px = x[4], py = x[5], pz = x[6];
     const double wx = x[7], wy = x[8], wz = x[9];
     const double vx = x[10], vy = x[11], vz = x[12];
-    const double n = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz);
-    qw = qw * n;
-    qx = qx * n;
-    qy = qy * n;
-    qz = qz * n;
-    const double r00 = 1 - 2 * (qy * qy + qz * qz);
-    const double r01 = 2 * (qx * qy - qz * qw);
-    const double r02 = 2 * (qx * qz + qy * qw);
-    const double r10 = 2 * (qx * qy + qz * qw);
-    const double r11 = 1 - 2 * (qx * qx + qz * qz);
-    const double r12 = 2 * (qy * qz - qx * qw);
-    const double r20 = 2 * (qx * qz - qy * qw);
-    const double r21 = 2 * (qy * qz + qx * qw);
-    const double r22 = 1 - 2 * (qx * qx + qy * qy);
-    const double *com = P + 2;
-    const double cx = r00 * com[0] + r01 * com[1] + r02 * com[2];
-    const double cy = r10 * com[0] + r11 * com[1] + r12 * com[2];
-    const double cz = r20 * com[0] + r21 * com[1] + r22 * com[2];
+    const pose_t s = platform_pose(P, x);
+    const double r00 = s.r[0], r01 = s.r[1], r02 = s.r[2];
+    const double r10 = s.r[3], r11 = s.r[4], r12 = s.r[5];
+    const double r20 = s.r[6], r21 = s.r[7], r22 = s.r[8];
+    const double cx = s.c[0], cy = s.c[1], cz = s.c[2];
 
     double fx = 0.0, fy = 0.0, fz = 0.0;
     double tx = 0.0, ty = 0.0, tz = 0.0;
@@ -938,44 +960,7 @@ plant_real(const double *P, Py_ssize_t m, const double *x, const double *l,
     if (!xdot) {
         return;
     }
-    /* plant.py's _rigid_body */
-    const double *I = P + 5, *Iinv = P + 14;
-    const double ox = r00 * wx + r10 * wy + r20 * wz;
-    const double oy = r01 * wx + r11 * wy + r21 * wz;
-    const double oz = r02 * wx + r12 * wy + r22 * wz;
-    const double hx = I[0] * ox + I[1] * oy + I[2] * oz;
-    const double hy = I[3] * ox + I[4] * oy + I[5] * oz;
-    const double hz = I[6] * ox + I[7] * oy + I[8] * oz;
-    const double mx = r00 * tx + r10 * ty + r20 * tz - (oy * hz - oz * hy);
-    const double my = r01 * tx + r11 * ty + r21 * tz - (oz * hx - ox * hz);
-    const double mz = r02 * tx + r12 * ty + r22 * tz - (ox * hy - oy * hx);
-    const double ax_ = Iinv[0] * mx + Iinv[1] * my + Iinv[2] * mz;
-    const double ay_ = Iinv[3] * mx + Iinv[4] * my + Iinv[5] * mz;
-    const double az_ = Iinv[6] * mx + Iinv[7] * my + Iinv[8] * mz;
-    const double alx = r00 * ax_ + r01 * ay_ + r02 * az_;
-    const double aly = r10 * ax_ + r11 * ay_ + r12 * az_;
-    const double alz = r20 * ax_ + r21 * ay_ + r22 * az_;
-    const double inv_m = 1.0 / P[1];
-    const double *g = P + 23;
-    const double acx = fx * inv_m + g[0];
-    const double acy = fy * inv_m + g[1];
-    const double acz = fz * inv_m + g[2];
-    const double wcx = wy * cz - wz * cy;
-    const double wcy = wz * cx - wx * cz;
-    const double wcz = wx * cy - wy * cx;
-    xdot[0] = -0.5 * (wx * qx + wy * qy + wz * qz);
-    xdot[1] = 0.5 * (wx * qw + wy * qz - wz * qy);
-    xdot[2] = 0.5 * (wy * qw + wz * qx - wx * qz);
-    xdot[3] = 0.5 * (wz * qw + wx * qy - wy * qx);
-    xdot[4] = vx;
-    xdot[5] = vy;
-    xdot[6] = vz;
-    xdot[7] = alx;
-    xdot[8] = aly;
-    xdot[9] = alz;
-    xdot[10] = acx - (aly * cz - alz * cy) - (wy * wcz - wz * wcy);
-    xdot[11] = acy - (alz * cx - alx * cz) - (wz * wcx - wx * wcz);
-    xdot[12] = acz - (alx * cy - aly * cx) - (wx * wcy - wy * wcx);
+    rigid_body(P, x, &s, fx, fy, fz, tx, ty, tz, xdot);
 }
 
 PyDoc_STRVAR(plant_real_doc,

@@ -335,24 +335,10 @@ class CablePlant(LeafSystem):
         """The reference derivative (list of 13) of state x at lengths l, or
         with want_derivatives=False the tensions (list of m). _cable_core.c
         computes the same, formula for formula."""
-        qw, qx, qy, qz, px, py, pz, wx, wy, wz, vx, vy, vz = x
-        n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        qw, qx, qy, qz = qw * n, qx * n, qy * n, qz * n
-        # R_WP from the unit quaternion.
-        r00 = 1 - 2 * (qy * qy + qz * qz)
-        r01 = 2 * (qx * qy - qz * qw)
-        r02 = 2 * (qx * qz + qy * qw)
-        r10 = 2 * (qx * qy + qz * qw)
-        r11 = 1 - 2 * (qx * qx + qz * qz)
-        r12 = 2 * (qy * qz - qx * qw)
-        r20 = 2 * (qx * qz - qy * qw)
-        r21 = 2 * (qy * qz + qx * qw)
-        r22 = 1 - 2 * (qx * qx + qy * qy)
-        # From P's origin to the CoM, in W.
-        bx, by, bz = self._com
-        cx = r00 * bx + r01 * by + r02 * bz
-        cy = r10 * bx + r11 * by + r12 * bz
-        cz = r20 * bx + r21 * by + r22 * bz
+        _, _, _, _, px, py, pz, wx, wy, wz, vx, vy, vz = x
+        q, R, p_cm = self._pose(x)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+        cx, cy, cz = p_cm
 
         tensions = []
         fx = fy = fz = 0.0  # net cable force
@@ -392,54 +378,7 @@ class CablePlant(LeafSystem):
         if not want_derivatives:
             return tensions
 
-        # Euler's equation in P: I ω̇ = τ − ω × I ω.
-        I, Iinv = self._I, self._Iinv
-        ox = r00 * wx + r10 * wy + r20 * wz  # ω in P
-        oy = r01 * wx + r11 * wy + r21 * wz
-        oz = r02 * wx + r12 * wy + r22 * wz
-        hx = I[0][0] * ox + I[0][1] * oy + I[0][2] * oz
-        hy = I[1][0] * ox + I[1][1] * oy + I[1][2] * oz
-        hz = I[2][0] * ox + I[2][1] * oy + I[2][2] * oz
-        mx = r00 * tx + r10 * ty + r20 * tz - (oy * hz - oz * hy)
-        my = r01 * tx + r11 * ty + r21 * tz - (oz * hx - ox * hz)
-        mz = r02 * tx + r12 * ty + r22 * tz - (ox * hy - oy * hx)
-        ax_ = Iinv[0][0] * mx + Iinv[0][1] * my + Iinv[0][2] * mz
-        ay_ = Iinv[1][0] * mx + Iinv[1][1] * my + Iinv[1][2] * mz
-        az_ = Iinv[2][0] * mx + Iinv[2][1] * my + Iinv[2][2] * mz
-        alx = r00 * ax_ + r01 * ay_ + r02 * az_  # ω̇ in W
-        aly = r10 * ax_ + r11 * ay_ + r12 * az_
-        alz = r20 * ax_ + r21 * ay_ + r22 * az_
-
-        # Newton at the CoM, then back to P's origin:
-        # a_Po = a_cm − ω̇ × c − ω × (ω × c).
-        inv_m = 1.0 / self._mass
-        g = self._g
-        acx = fx * inv_m + g[0]
-        acy = fy * inv_m + g[1]
-        acz = fz * inv_m + g[2]
-        wcx = wy * cz - wz * cy
-        wcy = wz * cx - wx * cz
-        wcz = wx * cy - wy * cx
-        apx = acx - (aly * cz - alz * cy) - (wy * wcz - wz * wcy)
-        apy = acy - (alz * cx - alx * cz) - (wz * wcx - wx * wcz)
-        apz = acz - (alx * cy - aly * cx) - (wx * wcy - wy * wcx)
-
-        # q̇ = ½ [0; ω_W] ⊗ q for an angular velocity expressed in W.
-        return [
-            -0.5 * (wx * qx + wy * qy + wz * qz),
-            0.5 * (wx * qw + wy * qz - wz * qy),
-            0.5 * (wy * qw + wz * qx - wx * qz),
-            0.5 * (wz * qw + wx * qy - wy * qx),
-            vx,
-            vy,
-            vz,
-            alx,
-            aly,
-            alz,
-            apx,
-            apy,
-            apz,
-        ]
+        return self._rigid_body(q, R, p_cm, x[7:], (fx, fy, fz), (tx, ty, tz))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         # value() and EvalBasicVector() are views: the cheapest way from the
@@ -531,22 +470,10 @@ class CablePlant(LeafSystem):
         tensions at B_i and at the winch (two lists of m), with None
         cable_forces' list. _cable_core.c's plant_real computes the same,
         formula for formula."""
-        qw, qx, qy, qz, px, py, pz, wx, wy, wz, vx, vy, vz = x
-        n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        qw, qx, qy, qz = qw * n, qx * n, qy * n, qz * n
-        r00 = 1 - 2 * (qy * qy + qz * qz)
-        r01 = 2 * (qx * qy - qz * qw)
-        r02 = 2 * (qx * qz + qy * qw)
-        r10 = 2 * (qx * qy + qz * qw)
-        r11 = 1 - 2 * (qx * qx + qz * qz)
-        r12 = 2 * (qy * qz - qx * qw)
-        r20 = 2 * (qx * qz - qy * qw)
-        r21 = 2 * (qy * qz + qx * qw)
-        r22 = 1 - 2 * (qx * qx + qy * qy)
-        bx, by, bz = self._com
-        cx = r00 * bx + r01 * by + r02 * bz
-        cy = r10 * bx + r11 * by + r12 * bz
-        cz = r20 * bx + r21 * by + r22 * bz
+        _, _, _, _, px, py, pz, wx, wy, wz, vx, vy, vz = x
+        q, R, p_cm = self._pose(x)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+        cx, cy, cz = p_cm
 
         tensions, winch, forces = [], [], []
         fx = fy = fz = 0.0
@@ -615,21 +542,44 @@ class CablePlant(LeafSystem):
             return forces
         if not want_derivatives:
             return tensions, winch
-        R = (r00, r01, r02, r10, r11, r12, r20, r21, r22)
-        return self._rigid_body(
-            (qw, qx, qy, qz), R, (cx, cy, cz), x[7:], (fx, fy, fz), (tx, ty, tz)
+        return self._rigid_body(q, R, p_cm, x[7:], (fx, fy, fz), (tx, ty, tz))
+
+    def _pose(self, x):
+        """The unit quaternion of state x, R_WP from it (row-major, 9) and
+        the vector from P's origin to the CoM in W: where both cable laws
+        start."""
+        qw, qx, qy, qz = x[:4]
+        n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        qw, qx, qy, qz = qw * n, qx * n, qy * n, qz * n
+        R = (
+            1 - 2 * (qy * qy + qz * qz),
+            2 * (qx * qy - qz * qw),
+            2 * (qx * qz + qy * qw),
+            2 * (qx * qy + qz * qw),
+            1 - 2 * (qx * qx + qz * qz),
+            2 * (qy * qz - qx * qw),
+            2 * (qx * qz - qy * qw),
+            2 * (qy * qz + qx * qw),
+            1 - 2 * (qx * qx + qy * qy),
         )
+        bx, by, bz = self._com
+        c = (
+            R[0] * bx + R[1] * by + R[2] * bz,
+            R[3] * bx + R[4] * by + R[5] * bz,
+            R[6] * bx + R[7] * by + R[8] * bz,
+        )
+        return (qw, qx, qy, qz), R, c
 
     def _rigid_body(self, q, R, c, twist, f, t) -> list:
         """Newton-Euler for the net cable force f and torque t about the CoM
-        (in W): the state derivative, as _dynamics computes it after its
-        cable loop."""
+        (in W): the state derivative, where both cable laws end."""
         qw, qx, qy, qz = q
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
         cx, cy, cz = c
         wx, wy, wz, vx, vy, vz = twist
         fx, fy, fz = f
         tx, ty, tz = t
+        # Euler's equation in P: I ω̇ = τ − ω × I ω.
         I, Iinv = self._I, self._Iinv
         ox = r00 * wx + r10 * wy + r20 * wz  # ω in P
         oy = r01 * wx + r11 * wy + r21 * wz
@@ -646,6 +596,8 @@ class CablePlant(LeafSystem):
         alx = r00 * ax_ + r01 * ay_ + r02 * az_  # ω̇ in W
         aly = r10 * ax_ + r11 * ay_ + r12 * az_
         alz = r20 * ax_ + r21 * ay_ + r22 * az_
+        # Newton at the CoM, then back to P's origin:
+        # a_Po = a_cm − ω̇ × c − ω × (ω × c).
         inv_m = 1.0 / self._mass
         g = self._g
         acx = fx * inv_m + g[0]
@@ -654,6 +606,7 @@ class CablePlant(LeafSystem):
         wcx = wy * cz - wz * cy
         wcy = wz * cx - wx * cz
         wcz = wx * cy - wy * cx
+        # q̇ = ½ [0; ω_W] ⊗ q for an angular velocity expressed in W.
         return [
             -0.5 * (wx * qx + wy * qy + wz * qz),
             0.5 * (wx * qw + wy * qz - wz * qy),
