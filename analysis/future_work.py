@@ -49,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.metrics import stability_offline
-from analysis.reproduce import Evidence, evaluate
+from analysis.reproduce import Evidence, evaluate, fmt_value, in_band
 from cdpr_drake.common.files import write_json
 from cdpr_drake.simulation.metrics import metrics_from_signals, robot_from_meta
 from cdpr_drake.simulation.run_dir import has_signals, read_run
@@ -426,20 +426,6 @@ def true_goal_error(meta: dict, s: dict) -> float:
     return float(np.linalg.norm(np.asarray(s["p_WP"][-1], dtype=float) - goal))
 
 
-def _fmt(value, unit="", digits=2) -> str:
-    if value is None:
-        return "never"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, int | np.integer):
-        return f"{value}{unit}"
-    return f"{value:.{digits}f}{unit}"
-
-
-def _in(value, band) -> bool:
-    return value is not None and band[0] <= value <= band[1]
-
-
 def _finding(study, question, threshold, needs, result, verdict, changed=""):
     return dict(
         study=study,
@@ -459,13 +445,13 @@ PAPER_POSE_BAND_DEG = (1.0, 4.0)  # "about 2°"
 
 
 def _pose_error_cell(r: Runs, key: str) -> str:
-    return f"{100 * r.m(key, 'final_pose_error_m'):.1f} cm / " + _fmt(
+    return f"{100 * r.m(key, 'final_pose_error_m'):.1f} cm / " + fmt_value(
         r.m(key, "final_pose_error_deg"), "°", 1
     )
 
 
 def _in_band(r: Runs, key: str) -> bool:
-    return _in(r.m(key, "final_pose_error_m"), PAPER_POSE_BAND_M) and _in(
+    return in_band(r.m(key, "final_pose_error_m"), PAPER_POSE_BAND_M) and in_band(
         r.m(key, "final_pose_error_deg"), PAPER_POSE_BAND_DEG
     )
 
@@ -526,8 +512,8 @@ def _acrobot_findings() -> list:
                 (key,),
                 lambda r, key=key: _pose_error_cell(r, key),
                 lambda r, key=key: (
-                    _in(r.m(key, "final_pose_error_m"), PAPER_POSE_BAND_M)
-                    and _in(r.m(key, "final_pose_error_deg"), PAPER_POSE_BAND_DEG)
+                    in_band(r.m(key, "final_pose_error_m"), PAPER_POSE_BAND_M)
+                    and in_band(r.m(key, "final_pose_error_deg"), PAPER_POSE_BAND_DEG)
                 ),
             )
         )
@@ -611,7 +597,7 @@ def _antagonism(r: Runs, key: str) -> str:
     before = t <= t[-1] - 1.0
     cells = [
         "below τ_t at t = 0: "
-        + ", ".join(f"{c} (recovered {_fmt(v, ' s')})" for c, v in low.items())
+        + ", ".join(f"{c} (recovered {fmt_value(v, ' s')})" for c, v in low.items())
     ]
     if others and before.any():
         rise = {i + 1: (tau[0, i], float(np.max(tau[before, i]))) for i in others}
@@ -654,7 +640,7 @@ def _cube_findings() -> list:
                     lambda r, k=k: (
                         f"{r.m(k, 'status')}"
                         + (f" ({r.m(k, 'failure')})" if r.m(k, "failure") else "")
-                        + f", converged {_fmt(r.m(k, 'converged'))}, "
+                        + f", converged {fmt_value(r.m(k, 'converged'))}, "
                         f"{r.taut_at_end(k)} taut at the end, platform "
                         f"{100 * r.m(k, 'true_pose_error_m'):.1f} cm from the goal"
                     ),
@@ -815,11 +801,11 @@ def _cogiro_findings() -> list:
                 lambda r, k=k: (
                     "slack at t = 0: "
                     + (", ".join(f"C{c}" for c in _slack_at_start(r, k)) or "none")
-                    + f"; recovered at {_fmt(r.recovery(k), ' s')}"
+                    + f"; recovered at {fmt_value(r.recovery(k), ' s')}"
                 ),
                 lambda r, k=k: (
                     {1, 2} <= set(_slack_at_start(r, k))
-                    and _in(r.recovery(k), (0.0, 2.0))
+                    and in_band(r.recovery(k), (0.0, 2.0))
                 ),
             )
         )
@@ -836,7 +822,8 @@ def _cogiro_findings() -> list:
                 f"pose error / size: CoGiRo "
                 f"{r.m(c, 'final_pose_error_m') / _size(r, c):.4f}, ACROBOT "
                 f"{r.m(a, 'final_pose_error_m') / _size(r, a):.4f}; recovery "
-                f"{_fmt(r.recovery(c), ' s')} vs {_fmt(r.recovery(a), ' s')}; "
+                f"{fmt_value(r.recovery(c), ' s')} vs "
+                f"{fmt_value(r.recovery(a), ' s')}; "
                 f"Π > 0 {r.m(c, 'stable_fraction'):.3f} vs "
                 f"{r.m(a, 'stable_fraction'):.3f}"
             ),
@@ -858,7 +845,8 @@ def _cogiro_findings() -> list:
             "recovery times within 0.2 s and final pose errors within 5 mm",
             (s, n),
             lambda r: (
-                f"recovery {_fmt(r.recovery(s), ' s')} vs {_fmt(r.recovery(n), ' s')}"
+                f"recovery {fmt_value(r.recovery(s), ' s')} vs "
+                f"{fmt_value(r.recovery(n), ' s')}"
                 f"; pose error {100 * r.m(s, 'final_pose_error_m'):.1f} vs "
                 f"{100 * r.m(n, 'final_pose_error_m'):.1f} cm"
             ),
@@ -880,7 +868,7 @@ def _cogiro_findings() -> list:
             "status ok, converged, all 8 cables ≥ τ_t at the end",
             (k,),
             lambda r: (
-                f"{r.m(k, 'status')}, converged {_fmt(r.m(k, 'converged'))}, "
+                f"{r.m(k, 'status')}, converged {fmt_value(r.m(k, 'converged'))}, "
                 f"{r.taut_at_end(k)} taut at the end"
             ),
             lambda r: r.ended_ok(k) and r.m(k, "converged") and r.taut_at_end(k) == 8,
@@ -1186,9 +1174,9 @@ def discussion(r: Runs) -> list[str]:
             + " with its own weight at the platform, far below τ_t = "
             f"{r.tau_t(k):.0f} N, so the TCA detects it as slack all the same "
             "and recovers it at "
-            + _fmt(r.recovery("cogiro/sag_slack4_tca"), " s")
+            + fmt_value(r.recovery("cogiro/sag_slack4_tca"), " s")
             + " (straight cables: "
-            + _fmt(r.recovery("cogiro/straight_slack4_tca"), " s")
+            + fmt_value(r.recovery("cogiro/straight_slack4_tca"), " s")
             + "). On a robot this size τ_t is set by the workspace and the "
             "sensors, not by the sag: the sag of a slack 10 m cable carries "
             "tens of newtons, the threshold hundreds."

@@ -44,7 +44,9 @@ def _about(x: float) -> tuple[float, float]:
     return (0.5 * x, 2.0 * x)
 
 
-def _fmt(value, unit="", digits=2) -> str:
+def fmt_value(value, unit="", digits=2) -> str:
+    """A finding's number in words: "never" for None, yes/no, or value
+    with `digits` decimals and its unit."""
     if value is None:
         return "never"
     if isinstance(value, bool):
@@ -107,7 +109,8 @@ class Evidence:
         return float(max(abs(a[c - 1] - b[c - 1]) for c in cables))
 
 
-def _in(value, band) -> bool:
+def in_band(value, band) -> bool:
+    """Whether value (None: no) lies in the closed band (lo, hi)."""
     return value is not None and band[0] <= value <= band[1]
 
 
@@ -151,8 +154,8 @@ FINDINGS = [
         "Fig. 6 (E4)",
         "TCA recovers C1/C2 at about 0.8 s",
         ("E4",),
-        lambda ev: _fmt(ev.recovery("E4"), " s"),
-        lambda ev: _in(ev.recovery("E4"), _about(0.8)),
+        lambda ev: fmt_value(ev.recovery("E4"), " s"),
+        lambda ev: in_band(ev.recovery("E4"), _about(0.8)),
         "the paper reads the time the tensions start to rise; this is the time "
         "the last of C1/C2 stays above τ_t for good",
     ),
@@ -160,21 +163,21 @@ FINDINGS = [
         "Fig. 6 (E6)",
         "E6 recovers at about 1.5 s",
         ("E6",),
-        lambda ev: _fmt(ev.recovery("E6"), " s"),
-        lambda ev: _in(ev.recovery("E6"), _about(1.5)),
+        lambda ev: fmt_value(ev.recovery("E6"), " s"),
+        lambda ev: in_band(ev.recovery("E6"), _about(1.5)),
     ),
     _finding(
         "Fig. 6",
         "E6 takes about twice as long as E4 (ratio 1.5-2.5)",
         ("E4", "E6"),
-        lambda ev: _fmt(
+        lambda ev: fmt_value(
             ev.recovery("E6") / ev.recovery("E4")
             if ev.recovery("E4") and ev.recovery("E6")
             else None
         ),
         lambda ev: (
             bool(ev.recovery("E4"))
-            and _in(ev.recovery("E6") / ev.recovery("E4"), (1.5, 2.5))
+            and in_band(ev.recovery("E6") / ev.recovery("E4"), (1.5, 2.5))
         ),
         "TCA's rate is k_c (τ_t − τ_m), and τ_m of a slack cable is near 0, so "
         "twice the slack takes twice as long only if the VS part of l̇1, l̇2 "
@@ -184,7 +187,7 @@ FINDINGS = [
         "Fig. 6c-d",
         "after recovery, C5/C6 lengths of E4 and E6 match E2 (< 5 mm at the end)",
         ("E2", "E4", "E6"),
-        lambda ev: _fmt(
+        lambda ev: fmt_value(
             1e3 * max(ev.length_gap(e, "E2", TRANSFER_CABLES) for e in ("E4", "E6")),
             " mm",
             1,
@@ -223,8 +226,8 @@ FINDINGS = [
         "Fig. 9b",
         "E3: three cables slack from about 2.5 s",
         ("E3",),
-        lambda ev: _fmt(ev.first_slack("E3", 3), " s"),
-        lambda ev: _in(ev.first_slack("E3", 3), _about(2.5)),
+        lambda ev: fmt_value(ev.first_slack("E3", 3), " s"),
+        lambda ev: in_band(ev.first_slack("E3", 3), _about(2.5)),
         "here the first ≥ 3-slack instant is the start transient: the step in "
         "the commanded l̇ at t = 0 (C5/C6 lengthen at about 13 cm/s) unloads "
         "C5/C6 for a few frames while C1/C2 are still slack",
@@ -233,8 +236,8 @@ FINDINGS = [
         "Fig. 9b",
         "E3 loses Π > 0 from about 3.2 s",
         ("E3",),
-        lambda ev: _fmt(ev.first_unstable("E3"), " s"),
-        lambda ev: _in(ev.first_unstable("E3"), _about(3.2)),
+        lambda ev: fmt_value(ev.first_unstable("E3"), " s"),
+        lambda ev: in_band(ev.first_unstable("E3"), _about(3.2)),
         "the loss starts with the start transient (≥ 3 slack, rank A < 6) and "
         "lasts while C1/C2 and C5/C6 are slack together; the paper's robot "
         "kept C5/C6 taut until about 2.5 s",
@@ -319,8 +322,8 @@ for _name in ("E1", "E2", "E4", "E6"):
                 f"{ev.m(n, 'final_pose_error_deg'):.1f}°"
             ),
             lambda ev, n=_name: (
-                _in(ev.m(n, "final_pose_error_m"), _about(0.03))
-                and _in(ev.m(n, "final_pose_error_deg"), _about(2.0))
+                in_band(ev.m(n, "final_pose_error_m"), _about(0.03))
+                and in_band(ev.m(n, "final_pose_error_deg"), _about(2.0))
             ),
             lambda ev, n=_name: _pose_error_why(ev, n),
         )
@@ -336,8 +339,8 @@ FINDINGS += [
             f"{ev.m('E5', 'final_pose_error_deg'):.1f}°"
         ),
         lambda ev: (
-            _in(ev.m("E5", "final_pose_error_m"), _about(0.09))
-            and _in(ev.m("E5", "final_pose_error_deg"), _about(5.0))
+            in_band(ev.m("E5", "final_pose_error_m"), _about(0.09))
+            and in_band(ev.m("E5", "final_pose_error_deg"), _about(5.0))
         ),
     ),
     _finding(
@@ -394,7 +397,8 @@ FINDINGS += [
         "every experiment reaches s* (8 s trajectories)",
         EXPERIMENTS,
         lambda ev: ", ".join(
-            f"{e} {_fmt(ev.m(e, 'time_to_converge_s'), ' s', 1)}" for e in EXPERIMENTS
+            f"{e} {fmt_value(ev.m(e, 'time_to_converge_s'), ' s', 1)}"
+            for e in EXPERIMENTS
         ),
         lambda ev: all(ev.m(e, "converged") for e in EXPERIMENTS),
     ),
@@ -442,19 +446,21 @@ def _metric_cell(ev: Evidence, name: str, label: str, field) -> str:
     m = ev.summary[name]
     if label.startswith("slack recovery"):
         r = m["slack_recovery_time_s"]
-        return " / ".join(_fmt(r[f"C{c}"]) if f"C{c}" in r else "–" for c in (1, 2))
+        return " / ".join(
+            fmt_value(r[f"C{c}"]) if f"C{c}" in r else "–" for c in (1, 2)
+        )
     if label.startswith("Π > 0 lost"):
-        return _fmt(ev.unstable_time(name))
+        return fmt_value(ev.unstable_time(name))
     value = m[field]
     if field == "final_pose_error_m":
-        return _fmt(None if value is None else 100 * value, "", 1)
+        return fmt_value(None if value is None else 100 * value, "", 1)
     if field == "stable_fraction":
-        return _fmt(value, "", 3)
+        return fmt_value(value, "", 3)
     if field == "image_path_max_deviation":
-        return _fmt(value, "", 3)
+        return fmt_value(value, "", 3)
     if field == "final_feature_error":
-        return _fmt(value, "", 4)
-    return _fmt(value)
+        return fmt_value(value, "", 4)
+    return fmt_value(value)
 
 
 def verdict_lines(rows: list[dict]) -> list[str]:
