@@ -2,16 +2,20 @@
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
-
-import matplotlib
 
 from cdpr_drake.common.errors import ConfigError
 
 # The commands write their figures to files, with no window whatever the
-# display; the library picks no backend, so a notebook keeps its own.
-matplotlib.use("Agg")
+# display; the library picks no backend, so a notebook keeps its own. Through
+# the environment where matplotlib is not imported yet, so that a command
+# that draws nothing does not pay for importing it.
+if "matplotlib" in sys.modules:
+    sys.modules["matplotlib"].use("Agg")
+else:
+    os.environ["MPLBACKEND"] = "Agg"
 
 
 # --resolution's bound: 100³ = 1e6 LPs is about an hour on this machine.

@@ -22,7 +22,9 @@ each config dataclass, called after loading and by the systems that take a
 config: that is where a bound belongs.
 """
 
+import copy
 import dataclasses
+import functools
 import math
 import os
 import re
@@ -58,6 +60,19 @@ def load_yaml(schema, text: str, where: str, defaults=None, source=None):
 
 
 def _load_yaml(schema, text: str, where: str, defaults):
+    if defaults is None:
+        # A run reads its robot file several times (truth, nominal model,
+        # checks): the same text gives the same config, parsed once.
+        return copy.deepcopy(_load_yaml_cached(schema, text, where))
+    return _parse_yaml(schema, text, where, defaults)
+
+
+@functools.lru_cache(maxsize=64)
+def _load_yaml_cached(schema, text: str, where: str):
+    return _parse_yaml(schema, text, where, None)
+
+
+def _parse_yaml(schema, text: str, where: str, defaults):
     check_yaml(text, where, schema_tags(schema))
     text = plain_floats(schema, text)
     try:
