@@ -42,7 +42,6 @@ import json
 import math
 import multiprocessing
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -50,6 +49,7 @@ import numpy as np
 
 from analysis.metrics import stability_offline
 from analysis.reproduce import Evidence, evaluate, fmt_value, in_band
+from analysis.runs import quiet_worker
 from cdpr_drake.common.files import write_json
 from cdpr_drake.simulation.metrics import metrics_from_signals, robot_from_meta
 from cdpr_drake.simulation.run_dir import has_signals, read_run
@@ -176,23 +176,6 @@ def run_plan(quick: bool = False) -> dict:
 # --- running ------------------------------------------------------------------------
 
 
-class _NotATerminal:
-    """A worker's stderr as a pipe, so that its progress bar stays silent."""
-
-    def __init__(self, stream):
-        self._stream = stream
-
-    def isatty(self) -> bool:
-        return False
-
-    def __getattr__(self, name):
-        return getattr(self._stream, name)
-
-
-def _worker_init() -> None:
-    sys.stderr = _NotATerminal(sys.stderr)
-
-
 def run_one(scenario: str, overrides, out) -> dict:
     """Simulates one run into `out` (a tracking run for a tracking scenario);
     returns its meta.json (or the failure)."""
@@ -233,7 +216,7 @@ def run_study_runs(out, plan: dict, common=(), jobs=None) -> dict:
         return metas
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(
-        jobs, mp_context=context, initializer=_worker_init
+        jobs, mp_context=context, initializer=quiet_worker
     ) as pool:
         futures = {
             pool.submit(run_one, scenario, overrides, out / study / name): (

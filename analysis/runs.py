@@ -25,7 +25,8 @@ class _NotATerminal:
         return getattr(self._stream, name)
 
 
-def _quiet_worker() -> None:
+def quiet_worker() -> None:
+    """A worker process's initializer: its progress bar stays silent."""
     sys.stderr = _NotATerminal(sys.stderr)
 
 
@@ -85,7 +86,7 @@ def run_all(out, experiments=EXPERIMENTS, overrides=(), jobs=None, extra=None) -
     # spawn, not fork: a forked child would inherit Drake's and BLAS's threads.
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(
-        jobs, mp_context=context, initializer=_quiet_worker
+        jobs, mp_context=context, initializer=quiet_worker
     ) as pool:
         futures = {
             pool.submit(run_experiment, name, out, tuple(overrides_of[name])): name

@@ -236,7 +236,8 @@ plant(const double *P, Py_ssize_t m, const double *x, const double *l,
 
 /* Reads the packed constants; returns m, or -1 with an exception set. */
 static Py_ssize_t
-get_params(PyObject *obj, Py_buffer *view)
+get_params(PyObject *obj, Py_buffer *view, Py_ssize_t per_cable,
+           const char *message)
 {
     if (get_vector(obj, view, -1, 0, "params") != 0) {
         return -1;
@@ -246,9 +247,8 @@ get_params(PyObject *obj, Py_buffer *view)
     const double mf = len > 0 ? P[0] : -1.0;
     /* The range check first: casting a NaN or huge double is undefined. */
     const Py_ssize_t m = (mf >= 0.0 && mf <= 1e6) ? (Py_ssize_t)mf : -1;
-    if (len < HEADER || m < 0 || (double)m != mf || len != HEADER + PER_CABLE * m) {
-        PyErr_SetString(PyExc_ValueError,
-                        "params: not a packed robot (see plant.pack_robot)");
+    if (len < HEADER || m < 0 || (double)m != mf || len != HEADER + per_cable * m) {
+        PyErr_SetString(PyExc_ValueError, message);
         PyBuffer_Release(view);
         return -1;
     }
@@ -274,7 +274,9 @@ core_plant(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     }
     Py_buffer vp, vx, vl, vd, vt;
     const int want_xdot = args[3] != Py_None, want_tension = args[4] != Py_None;
-    const Py_ssize_t m = get_params(args[0], &vp);
+    const Py_ssize_t m =
+        get_params(args[0], &vp, PER_CABLE,
+                   "params: not a packed robot (see plant.pack_robot)");
     if (m < 0) {
         return NULL;
     }
@@ -987,21 +989,13 @@ core_plant_real(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_buffer vp, vx, vl, vw, vd, vt, vtw;
     const int want_xdot = args[4] != Py_None, want_tension = args[5] != Py_None;
     const int want_winch = args[6] != Py_None;
-    if (get_vector(args[0], &vp, -1, 0, "params") != 0) {
+    const Py_ssize_t m = get_params(args[0], &vp, PER_CABLE_REAL,
+                                    "params: not a packed robot as built (see "
+                                    "plant.pack_real_robot)");
+    if (m < 0) {
         return NULL;
     }
-    const Py_ssize_t len = vp.len / 8;
     const double *Pp = (const double *)vp.buf;
-    const double mf = len > 0 ? Pp[0] : -1.0;
-    const Py_ssize_t m = (mf >= 0.0 && mf <= 1e6) ? (Py_ssize_t)mf : -1;
-    if (len < HEADER || m < 0 || (double)m != mf ||
-        len != HEADER + PER_CABLE_REAL * m) {
-        PyErr_SetString(PyExc_ValueError,
-                        "params: not a packed robot as built (see "
-                        "plant.pack_real_robot)");
-        PyBuffer_Release(&vp);
-        return NULL;
-    }
     if (get_vector(args[1], &vx, NUM_STATES, 0, "x") != 0) {
         goto fail_p;
     }

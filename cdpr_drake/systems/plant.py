@@ -634,22 +634,16 @@ class CablePlant(LeafSystem):
         x = np.asarray(x, dtype=float)
         if self.real:
             return self._energy_real(x, l)
+        energy = self._energy_platform(x)
         X_WP = pose_from_state(x)
-        R = X_WP.rotation().matrix()
-        w, v = x[7:10], x[10:13]
-        c_W = R @ self.robot.p_PScm
-        v_cm = v + np.cross(w, c_W)
-        w_P = R.T @ w
-        kinetic = 0.5 * self._mass * v_cm @ v_cm + 0.5 * w_P @ self.robot.I_Scm_P @ w_P
-        gravity = -self._mass * self.gravity_W @ (X_WP.translation() + c_W)
-        p_WB = X_WP.translation() + self.robot.p_PB @ R.T
+        p_WB = X_WP.translation() + self.robot.p_PB @ X_WP.rotation().matrix().T
         d = np.linalg.norm(p_WB - self.robot.p_WA, axis=1)
         stretch = np.maximum(d - np.asarray(l), 0.0)
-        elastic = 0.5 * np.sum(self.robot.EA / np.asarray(l) * stretch**2)
-        return {"kinetic": kinetic, "gravity": gravity, "elastic": elastic}
+        energy["elastic"] = 0.5 * np.sum(self.robot.EA / np.asarray(l) * stretch**2)
+        return energy
 
     def _energy_real(self, x, l) -> dict:
-        platform = dict(self._energy_platform(x))
+        platform = self._energy_platform(x)
         forces = self.cable_forces(x, l)
         cables = 0.0
         for cable, (p_WB, _, p_WC, _, _), li in zip(
@@ -677,6 +671,7 @@ class CablePlant(LeafSystem):
         return platform
 
     def _energy_platform(self, x) -> dict:
+        """The platform's kinetic and gravitational energy (J) at state x."""
         X_WP = pose_from_state(x)
         R = X_WP.rotation().matrix()
         w, v = x[7:10], x[10:13]
