@@ -1227,6 +1227,583 @@ core_room(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_RETURN_NONE;
 }
 
+
+/* --- The controller's arithmetic (systems/control.py, systems/tca.py) -------
+ *
+ * One call per block and control period, in place of the numpy code of
+ * model/features.py, model/control.py, model/kinematics.py and model/tca.py
+ * that stays the reference. Once per period a block's numpy calls cost
+ * several times what they cost in a loop of their own (the interpreter and
+ * numpy are cold between two periods), so the speed is in making one call.
+ * The formulas are those of the reference, written out in scalars: they
+ * agree with it to rounding, not bit for bit (numpy's 3x3 products round
+ * their own way). Where the reference raises or warns (a singular L_s, a
+ * zero depth), these return NaN and the caller runs the reference. */
+
+/* features.theta_u_from_rows on a row-major 3x3; 0 when it needs the
+ * reference's handling of a non-rotation (a zero divisor). */
+static int
+theta_u_rows(const double *m, double *tu)
+{
+    const double tr = m[0] + m[4] + m[8];
+    int k = 0;
+    double top = tr;
+    if (m[0] > top) {
+        k = 1;
+        top = m[0];
+    }
+    if (m[4] > top) {
+        k = 2;
+        top = m[4];
+    }
+    if (m[8] > top) {
+        k = 3;
+    }
+    double w, v[3];
+    if (k == 0) {
+        w = 0.5 * sqrt(fmax(1.0 + tr, 0.0));
+        const double f = 4.0 * w;
+        if (f == 0.0) {
+            return 0;
+        }
+        v[0] = (m[7] - m[5]) / f;
+        v[1] = (m[2] - m[6]) / f;
+        v[2] = (m[3] - m[1]) / f;
+    }
+    else {
+        const int i = k - 1, j = (i + 1) % 3, l = (i + 2) % 3;
+        v[i] = 0.5 * sqrt(fmax(1.0 + m[4 * i] - m[4 * j] - m[4 * l], 0.0));
+        const double f = 4.0 * v[i];
+        if (f == 0.0) {
+            return 0;
+        }
+        w = (m[3 * l + j] - m[3 * j + l]) / f;
+        v[j] = (m[3 * j + i] + m[3 * i + j]) / f;
+        v[l] = (m[3 * l + i] + m[3 * i + l]) / f;
+    }
+    if (w < 0.0) {
+        w = -w;
+        v[0] = -v[0];
+        v[1] = -v[1];
+        v[2] = -v[2];
+    }
+    const double n = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (n < 1e-12) { /* θ ≈ 2 n / w, small θ */
+        const double g = fmax(w, 1e-300);
+        for (int a = 0; a < 3; a++) {
+            tu[a] = 2.0 * v[a] / g;
+        }
+    }
+    else {
+        const double g = 2.0 * atan2(n, w);
+        for (int a = 0; a < 3; a++) {
+            tu[a] = g * v[a] / n;
+        }
+    }
+    return 1;
+}
+
+PyDoc_STRVAR(servo_doc,
+             "servo_2half(s, s_star, Z, tu, out) -> float\n\n"
+             "The 2½D law's L_s^-1 e (eq. 2 without -λ), e = s - s_star, into\n"
+             "out (6) in Drake's order [ω; v]; returns |e|. L_s is built as\n"
+             "model.features.interaction_matrix at R_CdC = exp([tu]x) (Z the\n"
+             "depth, x, y = s[3], s[4]). NaN in out where the reference raises\n"
+             "(singular L_s, zero depth).");
+
+static PyObject *
+core_servo_2half(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError,
+                        "servo_2half(s, s_star, Z, tu, out): 5 arguments");
+        return NULL;
+    }
+    const double Z = PyFloat_AsDouble(args[2]);
+    if (PyErr_Occurred()) {
+        return NULL;
+    }
+    Py_buffer vs, vd, vt, vo;
+    if (get_vector(args[0], &vs, 6, 0, "s") != 0) {
+        return NULL;
+    }
+    if (get_vector(args[1], &vd, 6, 0, "s_star") != 0) {
+        PyBuffer_Release(&vs);
+        return NULL;
+    }
+    if (get_vector(args[3], &vt, 3, 0, "tu") != 0) {
+        PyBuffer_Release(&vd);
+        PyBuffer_Release(&vs);
+        return NULL;
+    }
+    if (get_vector(args[4], &vo, 6, 1, "out") != 0) {
+        PyBuffer_Release(&vt);
+        PyBuffer_Release(&vd);
+        PyBuffer_Release(&vs);
+        return NULL;
+    }
+    const double *s = vs.buf, *s_star = vd.buf, *t = vt.buf;
+    double *out = vo.buf;
+    double e[6], e2 = 0.0;
+    for (int i = 0; i < 6; i++) {
+        e[i] = s[i] - s_star[i];
+        e2 += e[i] * e[i];
+    }
+    /* R = I + a [θu]x + b [θu]x², control.rotation_from_theta_u, with
+     * [θu]x² = θu θuᵀ − θ² I. */
+    const double th2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+    const double th = sqrt(th2);
+    double a, b;
+    if (th < 1e-6) {
+        a = 1.0 - th * th / 6.0;
+        b = 0.5 - th * th / 24.0;
+    }
+    else {
+        a = sin(th) / th;
+        b = (1.0 - cos(th)) / (th * th);
+    }
+    const double S[9] = {0.0, -t[2], t[1], t[2], 0.0, -t[0], -t[1], t[0], 0.0};
+    double R[9];
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            const double S2 = t[i] * t[j] - (i == j ? th2 : 0.0);
+            R[3 * i + j] = (i == j ? 1.0 : 0.0) + a * S[3 * i + j] + b * S2;
+        }
+    }
+    double tr[3];
+    const double x = s[3], y = s[4];
+    int ok = theta_u_rows(R, tr) && Z != 0.0;
+    if (ok) {
+        /* L_ω's third row, features._L_omega_row3_scalar. */
+        const double n = sqrt(tr[0] * tr[0] + tr[1] * tr[1] + tr[2] * tr[2]);
+        const double c = n < 1e-4 ? 1.0 / 12.0 + n * n / 720.0
+                                  : (1.0 - 0.5 * n / tan(0.5 * n)) / (n * n);
+        const double C[9] = {
+            x * y,
+            -(1.0 + x * x),
+            y,
+            1.0 + y * y,
+            -x * y,
+            -x,
+            -0.5 * tr[1] + c * (tr[0] * tr[2]),
+            0.5 * tr[0] + c * (tr[1] * tr[2]),
+            1.0 + c * (-tr[1] * tr[1] - tr[0] * tr[0]),
+        };
+        /* v = Rᵀ e₁₋₃, then ω = C⁻¹ (e₄₋₆ − B v): L_s⁻¹ e with
+         * L_s = [[R, 0], [B, C]] (features.interaction_matrix_inverse). */
+        double v[3];
+        for (int j = 0; j < 3; j++) {
+            v[j] = R[j] * e[0] + R[3 + j] * e[1] + R[6 + j] * e[2];
+        }
+        const double r[3] = {
+            e[3] - (-v[0] / Z + x * v[2] / Z),
+            e[4] - (-v[1] / Z + y * v[2] / Z),
+            e[5],
+        };
+        const double a00 = C[4] * C[8] - C[5] * C[7];
+        const double a10 = C[5] * C[6] - C[3] * C[8];
+        const double a20 = C[3] * C[7] - C[4] * C[6];
+        const double det = C[0] * a00 + C[1] * a10 + C[2] * a20;
+        ok = det != 0.0 && isfinite(det);
+        if (ok) {
+            const double K[9] = {
+                a00,
+                C[2] * C[7] - C[1] * C[8],
+                C[1] * C[5] - C[2] * C[4],
+                a10,
+                C[0] * C[8] - C[2] * C[6],
+                C[2] * C[3] - C[0] * C[5],
+                a20,
+                C[1] * C[6] - C[0] * C[7],
+                C[0] * C[4] - C[1] * C[3],
+            };
+            for (int i = 0; i < 3; i++) {
+                out[i] = (K[3 * i] * r[0] + K[3 * i + 1] * r[1] +
+                          K[3 * i + 2] * r[2]) /
+                         det;
+                out[3 + i] = v[i];
+            }
+        }
+    }
+    if (!ok) {
+        for (int i = 0; i < 6; i++) {
+            out[i] = NAN;
+        }
+    }
+    PyBuffer_Release(&vo);
+    PyBuffer_Release(&vt);
+    PyBuffer_Release(&vd);
+    PyBuffer_Release(&vs);
+    return PyFloat_FromDouble(sqrt(e2));
+}
+
+PyDoc_STRVAR(cable_velocity_doc,
+             "cable_velocity(p_WA, p_PB, M, V, out) -> None\n\n"
+             "l_dot = A V (eq. 5-6) into out (m): A the Jacobian of\n"
+             "model.kinematics.jacobian at the pose whose 3x4 [R | p] is M,\n"
+             "given column by column (GetAsMatrix34().T: Rᵀ row-major, then\n"
+             "p), for p_WA, p_PB (m x 3) and V = [ω; v] in P.");
+
+static PyObject *
+core_cable_velocity(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError,
+                        "cable_velocity(p_WA, p_PB, M, V, out): 5 arguments");
+        return NULL;
+    }
+    Py_buffer va, vb, vm, vv, vo;
+    if (get_vector(args[0], &va, -1, 0, "p_WA") != 0) {
+        return NULL;
+    }
+    const Py_ssize_t m = va.len / 24;
+    if (va.len != 24 * m || get_vector(args[1], &vb, 3 * m, 0, "p_PB") != 0) {
+        if (!PyErr_Occurred()) {
+            PyErr_SetString(PyExc_ValueError, "p_WA: expected m x 3 numbers");
+        }
+        PyBuffer_Release(&va);
+        return NULL;
+    }
+    if (get_vector(args[2], &vm, 12, 0, "M") != 0) {
+        PyBuffer_Release(&vb);
+        PyBuffer_Release(&va);
+        return NULL;
+    }
+    if (get_vector(args[3], &vv, 6, 0, "V") != 0) {
+        PyBuffer_Release(&vm);
+        PyBuffer_Release(&vb);
+        PyBuffer_Release(&va);
+        return NULL;
+    }
+    if (get_vector(args[4], &vo, m, 1, "out") != 0) {
+        PyBuffer_Release(&vv);
+        PyBuffer_Release(&vm);
+        PyBuffer_Release(&vb);
+        PyBuffer_Release(&va);
+        return NULL;
+    }
+    const double *A = va.buf, *B = vb.buf, *M = vm.buf, *V = vv.buf;
+    double *out = vo.buf;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        const double *Ai = A + 3 * i, *Bi = B + 3 * i;
+        double q[3];
+        for (int r = 0; r < 3; r++) { /* p_AB_W = p + R p_PB − p_WA */
+            q[r] = M[9 + r] + (M[r] * Bi[0] + M[3 + r] * Bi[1] + M[6 + r] * Bi[2]) -
+                   Ai[r];
+        }
+        const double d = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+        double u[3];
+        for (int c = 0; c < 3; c++) { /* u_P = Rᵀ u_W */
+            u[c] = (M[3 * c] * q[0] + M[3 * c + 1] * q[1] + M[3 * c + 2] * q[2]) / d;
+        }
+        out[i] = (Bi[1] * u[2] - Bi[2] * u[1]) * V[0] +
+                 (Bi[2] * u[0] - Bi[0] * u[2]) * V[1] +
+                 (Bi[0] * u[1] - Bi[1] * u[0]) * V[2] + u[0] * V[3] + u[1] * V[4] +
+                 u[2] * V[5];
+    }
+    PyBuffer_Release(&vo);
+    PyBuffer_Release(&vv);
+    PyBuffer_Release(&vm);
+    PyBuffer_Release(&vb);
+    PyBuffer_Release(&va);
+    Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(pose_step_doc,
+             "pose_step(q, p, V, T, out) -> None\n\n"
+             "The pose estimator's integration step X · exp(V T) (SE(3),\n"
+             "model.control.se3_exp_scalar) of the pose with unit quaternion\n"
+             "q (w, x, y, z) and translation p, V = [ω; v] in P: out (7) =\n"
+             "the renormalised quaternion, then the translation.");
+
+static PyObject *
+core_pose_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "pose_step(q, p, V, T, out): 5 arguments");
+        return NULL;
+    }
+    const double T = PyFloat_AsDouble(args[3]);
+    if (PyErr_Occurred()) {
+        return NULL;
+    }
+    Py_buffer vq, vp, vv, vo;
+    if (get_vector(args[0], &vq, 4, 0, "q") != 0) {
+        return NULL;
+    }
+    if (get_vector(args[1], &vp, 3, 0, "p") != 0) {
+        PyBuffer_Release(&vq);
+        return NULL;
+    }
+    if (get_vector(args[2], &vv, 6, 0, "V") != 0) {
+        PyBuffer_Release(&vp);
+        PyBuffer_Release(&vq);
+        return NULL;
+    }
+    if (get_vector(args[4], &vo, 7, 1, "out") != 0) {
+        PyBuffer_Release(&vv);
+        PyBuffer_Release(&vp);
+        PyBuffer_Release(&vq);
+        return NULL;
+    }
+    const double *q = vq.buf, *p = vp.buf, *V = vv.buf;
+    double *out = vo.buf;
+    const double wx = V[0] * T, wy = V[1] * T, wz = V[2] * T;
+    const double rx = V[3] * T, ry = V[4] * T, rz = V[5] * T;
+    const double th2 = wx * wx + wy * wy + wz * wz;
+    const double th = sqrt(th2);
+    double b, c, s_half;
+    if (th < 1e-6) {
+        b = 0.5 - th2 / 24.0;
+        c = 1.0 / 6.0 - th2 / 120.0;
+        s_half = 0.5 - th2 / 48.0;
+    }
+    else {
+        b = (1.0 - cos(th)) / th2;
+        c = (th - sin(th)) / (th2 * th);
+        s_half = sin(0.5 * th) / th;
+    }
+    const double dw = cos(0.5 * th), dx = s_half * wx, dy = s_half * wy,
+                 dz = s_half * wz;
+    const double ax = wy * rz - wz * ry, ay = wz * rx - wx * rz, az = wx * ry - wy * rx;
+    const double cx = wy * az - wz * ay, cy = wz * ax - wx * az, cz = wx * ay - wy * ax;
+    const double dp[3] = {rx + b * ax + c * cx, ry + b * ay + c * cy,
+                          rz + b * az + c * cz};
+    const double w = q[0], x = q[1], y = q[2], z = q[3];
+    double n[4] = {
+        w * dw - x * dx - y * dy - z * dz,
+        w * dx + x * dw + y * dz - z * dy,
+        w * dy - x * dz + y * dw + z * dx,
+        w * dz + x * dy - y * dx + z * dw,
+    };
+    const double norm = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]);
+    const double R[9] = {
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
+        2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y),
+    };
+    for (int i = 0; i < 4; i++) {
+        out[i] = n[i] / norm;
+    }
+    for (int i = 0; i < 3; i++) {
+        out[4 + i] = p[i] + (R[3 * i] * dp[0] + R[3 * i + 1] * dp[1] +
+                             R[3 * i + 2] * dp[2]);
+    }
+    PyBuffer_Release(&vo);
+    PyBuffer_Release(&vv);
+    PyBuffer_Release(&vp);
+    PyBuffer_Release(&vq);
+    Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(matvec_doc,
+             "matvec(A, x, out) -> None\n\n"
+             "out (n) = A x for A (n x k, row-major) and x (k): the adjoint's\n"
+             "6 x 6 product.");
+
+static PyObject *
+core_matvec(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "matvec(A, x, out): 3 arguments");
+        return NULL;
+    }
+    Py_buffer va, vx, vo;
+    if (get_vector(args[1], &vx, -1, 0, "x") != 0) {
+        return NULL;
+    }
+    const Py_ssize_t k = vx.len / 8;
+    if (get_vector(args[2], &vo, -1, 1, "out") != 0) {
+        PyBuffer_Release(&vx);
+        return NULL;
+    }
+    const Py_ssize_t n = vo.len / 8;
+    if (get_vector(args[0], &va, n * k, 0, "A") != 0) {
+        PyBuffer_Release(&vo);
+        PyBuffer_Release(&vx);
+        return NULL;
+    }
+    const double *A = va.buf, *x = vx.buf;
+    double *out = vo.buf;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double sum = 0.0;
+        for (Py_ssize_t j = 0; j < k; j++) {
+            sum += A[i * k + j] * x[j];
+        }
+        out[i] = sum;
+    }
+    PyBuffer_Release(&va);
+    PyBuffer_Release(&vo);
+    PyBuffer_Release(&vx);
+    Py_RETURN_NONE;
+}
+
+
+PyDoc_STRVAR(tca_doc,
+             "tca(tension, tau_t, k_c, out) -> None\n\n"
+             "Eq. 11 into out (m), model.tca.tension_correction's formula:\n"
+             "out_i = -k_c (tau_t - tension_i) where that deficit is positive\n"
+             "and the reading finite, else 0 (the same bits).");
+
+static PyObject *
+core_tca(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "tca(tension, tau_t, k_c, out): 4 arguments");
+        return NULL;
+    }
+    const double tau_t = PyFloat_AsDouble(args[1]);
+    const double k_c = PyFloat_AsDouble(args[2]);
+    if (PyErr_Occurred()) {
+        return NULL;
+    }
+    Py_buffer vt, vo;
+    if (get_vector(args[0], &vt, -1, 0, "tension") != 0) {
+        return NULL;
+    }
+    const Py_ssize_t m = vt.len / 8;
+    if (get_vector(args[3], &vo, m, 1, "out") != 0) {
+        PyBuffer_Release(&vt);
+        return NULL;
+    }
+    const double *tau = vt.buf;
+    double *out = vo.buf;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        const double deficit = tau_t - tau[i];
+        out[i] = (isfinite(tau[i]) && deficit > 0.0) ? -k_c * deficit : 0.0;
+    }
+    PyBuffer_Release(&vo);
+    PyBuffer_Release(&vt);
+    Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(box_outside_doc,
+             "box_outside(M, corners_P, floor_z, frame_min, frame_max) -> bool\n\n"
+             "Whether a corner of the platform's box (corners_P, 8 x 3 about P)\n"
+             "at the pose whose 3x4 [R | p] is M (GetAsMatrix34().T) is below\n"
+             "floor_z or outside the frame (frame_min: x, y; frame_max: x, y,\n"
+             "z): systems.room.RoomMonitor's test.");
+
+static PyObject *
+core_box_outside(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError,
+                        "box_outside(M, corners_P, floor_z, frame_min, frame_max): "
+                        "5 arguments");
+        return NULL;
+    }
+    const double floor_z = PyFloat_AsDouble(args[2]);
+    if (PyErr_Occurred()) {
+        return NULL;
+    }
+    Py_buffer vm, vc, vlo, vhi;
+    if (get_vector(args[0], &vm, 12, 0, "M") != 0) {
+        return NULL;
+    }
+    if (get_vector(args[1], &vc, -1, 0, "corners_P") != 0) {
+        PyBuffer_Release(&vm);
+        return NULL;
+    }
+    if (get_vector(args[3], &vlo, 2, 0, "frame_min") != 0) {
+        PyBuffer_Release(&vc);
+        PyBuffer_Release(&vm);
+        return NULL;
+    }
+    if (get_vector(args[4], &vhi, 3, 0, "frame_max") != 0) {
+        PyBuffer_Release(&vlo);
+        PyBuffer_Release(&vc);
+        PyBuffer_Release(&vm);
+        return NULL;
+    }
+    const double *M = vm.buf, *C = vc.buf, *lo = vlo.buf, *hi = vhi.buf;
+    const Py_ssize_t n = vc.len / 24;
+    int out = 0;
+    for (Py_ssize_t k = 0; k < n && !out; k++) {
+        double w[3];
+        for (int r = 0; r < 3; r++) {
+            w[r] = M[9 + r] + (M[r] * C[3 * k] + M[3 + r] * C[3 * k + 1] +
+                               M[6 + r] * C[3 * k + 2]);
+        }
+        out = w[2] < floor_z || w[0] < lo[0] || w[1] < lo[1] || w[0] > hi[0] ||
+              w[1] > hi[1] || w[2] > hi[2];
+    }
+    PyBuffer_Release(&vhi);
+    PyBuffer_Release(&vlo);
+    PyBuffer_Release(&vc);
+    PyBuffer_Release(&vm);
+    return PyBool_FromLong(out);
+}
+
+
+PyDoc_STRVAR(sensor_sample_doc,
+             "sensor_sample(tension, bias, noise, min_N, max_N, out) -> None\n\n"
+             "The tension sensors' sample into out (m): (tension + bias) +\n"
+             "noise (noise None: none), then clipped to [min_N, max_N] with\n"
+             "NaN kept, as systems.sensors.TensionSensors (the same bits).");
+
+static PyObject *
+core_sensor_sample(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "sensor_sample(tension, bias, noise, "
+                                         "min_N, max_N, out): 6 arguments");
+        return NULL;
+    }
+    const double lo = PyFloat_AsDouble(args[3]);
+    const double hi = PyFloat_AsDouble(args[4]);
+    if (PyErr_Occurred()) {
+        return NULL;
+    }
+    Py_buffer vt, vb, vn, vo;
+    if (get_vector(args[0], &vt, -1, 0, "tension") != 0) {
+        return NULL;
+    }
+    const Py_ssize_t m = vt.len / 8;
+    if (get_vector(args[1], &vb, m, 0, "bias") != 0) {
+        PyBuffer_Release(&vt);
+        return NULL;
+    }
+    const int with_noise = args[2] != Py_None;
+    if (with_noise && get_vector(args[2], &vn, m, 0, "noise") != 0) {
+        PyBuffer_Release(&vb);
+        PyBuffer_Release(&vt);
+        return NULL;
+    }
+    if (get_vector(args[5], &vo, m, 1, "out") != 0) {
+        if (with_noise) {
+            PyBuffer_Release(&vn);
+        }
+        PyBuffer_Release(&vb);
+        PyBuffer_Release(&vt);
+        return NULL;
+    }
+    const double *t = vt.buf, *b = vb.buf, *n = with_noise ? vn.buf : NULL;
+    double *out = vo.buf;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        double v = t[i] + b[i];
+        if (n != NULL) {
+            v += n[i];
+        }
+        v = v < lo ? lo : v; /* NaN compares false: kept */
+        out[i] = v > hi ? hi : v;
+    }
+    PyBuffer_Release(&vo);
+    if (with_noise) {
+        PyBuffer_Release(&vn);
+    }
+    PyBuffer_Release(&vb);
+    PyBuffer_Release(&vt);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"plant", (PyCFunction)(void (*)(void))core_plant, METH_FASTCALL, plant_doc},
     {"winches", (PyCFunction)(void (*)(void))core_winches, METH_FASTCALL,
@@ -1234,6 +1811,18 @@ static PyMethodDef methods[] = {
     {"plant_real", (PyCFunction)(void (*)(void))core_plant_real, METH_FASTCALL,
      plant_real_doc},
     {"room", (PyCFunction)(void (*)(void))core_room, METH_FASTCALL, room_doc},
+    {"servo_2half", (PyCFunction)(void (*)(void))core_servo_2half, METH_FASTCALL,
+     servo_doc},
+    {"cable_velocity", (PyCFunction)(void (*)(void))core_cable_velocity,
+     METH_FASTCALL, cable_velocity_doc},
+    {"pose_step", (PyCFunction)(void (*)(void))core_pose_step, METH_FASTCALL,
+     pose_step_doc},
+    {"matvec", (PyCFunction)(void (*)(void))core_matvec, METH_FASTCALL, matvec_doc},
+    {"tca", (PyCFunction)(void (*)(void))core_tca, METH_FASTCALL, tca_doc},
+    {"sensor_sample", (PyCFunction)(void (*)(void))core_sensor_sample, METH_FASTCALL,
+     sensor_sample_doc},
+    {"box_outside", (PyCFunction)(void (*)(void))core_box_outside, METH_FASTCALL,
+     box_outside_doc},
     {NULL, NULL, 0, NULL},
 };
 

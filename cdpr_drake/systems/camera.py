@@ -55,6 +55,7 @@ from cdpr_drake.model.camera import CameraConfig, IntrinsicsConfig
 from cdpr_drake.model.lens import distort
 from cdpr_drake.model.tag import tag_corners_T, tag_mesh_path
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+from cdpr_drake.systems.noise import NoiseBlocks
 
 
 class GeometricCamera(DiscreteLeafSystem):
@@ -103,6 +104,7 @@ class GeometricCamera(DiscreteLeafSystem):
         self._sigma = config.pixel_noise_std_px
         self._seed = config.seed
         self._period = config.period_s
+        self._pixel_noise = NoiseBlocks(self._draw_pixel_noise)
         # Constants of every frame: the corners in T as the 3×4
         # that RigidTransform.multiply takes without a copy (column-major),
         # the intrinsics as floats.
@@ -188,9 +190,14 @@ class GeometricCamera(DiscreteLeafSystem):
             return
         if self._sigma > 0:
             k = int(round(context.get_time() / self._period))
-            rng = np.random.default_rng([self._seed, k])
-            uv = (np.array(uv) + rng.normal(0.0, self._sigma, (4, 2)).ravel()).tolist()
+            uv = (np.array(uv) + self._pixel_noise(k)).tolist()
         x.SetFromVector(np.array([*uv, 1.0]))
+
+    def _draw_pixel_noise(self, k: int) -> np.ndarray:
+        """Frame k's pixel noise (8), from a generator seeded by (seed, k),
+        made a few frames ahead (systems/noise.py)."""
+        rng = np.random.default_rng([self._seed, k])
+        return rng.normal(0.0, self._sigma, (4, 2)).ravel()
 
     def _calc_corners(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._state).value()[:8])

@@ -49,6 +49,13 @@ from cdpr_drake.model.features import (
 from cdpr_drake.model.kinematics import jacobian
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+from cdpr_drake.systems.plant import compiled_core
+
+
+def _core_function(name: str):
+    """The compiled core's `name` (the controller's arithmetic in one call,
+    see cable_core.c), or None: no core, or a build from before it."""
+    return getattr(compiled_core(), name, None)
 
 
 class VisualServoLaw(DiscreteLeafSystem):
@@ -103,6 +110,8 @@ class VisualServoLaw(DiscreteLeafSystem):
             adaptive.validate()
             adaptive = dataclasses.replace(adaptive)  # a copy: no later edits
         self._adaptive = adaptive
+        self._core_servo = _core_function("servo_2half")
+        self._twist = np.empty(6)
 
         self.features_input = self.DeclareVectorInputPort("features", 6)
         self.depth_input = self.DeclareVectorInputPort("depth", 1)
@@ -130,6 +139,23 @@ class VisualServoLaw(DiscreteLeafSystem):
 
     def camera_twist(self, s, Z, tu) -> np.ndarray:
         """V_C_C ([ω; v], Drake order) for features s, depth Z and θu(R_CdC)."""
+        core = self._core_servo
+        if core is not None:
+            # The same L̂_s⁻¹ e in one compiled call, NaN where numpy would
+            # raise or warn, which then gets the reference below.
+            s = np.ascontiguousarray(s, dtype=float)
+            u = self._twist
+            e_norm = core(
+                s, self._s_desired, float(Z), np.ascontiguousarray(tu, float), u
+            )
+            if math.isfinite(u[0]):
+                return -self.gain(e_norm) * u  # eq. 2, already [ω; v]
+        return self.camera_twist_reference(s, Z, tu)
+
+    def camera_twist_reference(self, s, Z, tu) -> np.ndarray:
+        """camera_twist by the numpy of model/features.py (the reference of
+        the compiled one; they agree to rounding)."""
+        s = np.asarray(s, dtype=float)
         e = s - self._s_desired
         L_s_hat_inv = interaction_matrix_inverse(
             rotation_from_theta_u(tu), s[3], s[4], Z
@@ -145,9 +171,10 @@ class VisualServoLaw(DiscreteLeafSystem):
             return
         V.set_value(
             self.camera_twist(
-                self.features_input.Eval(context),
-                self.depth_input.Eval(context)[0],
-                self.theta_u_CdC_input.Eval(context),
+                self.features_input.EvalBasicVector(context).value(),
+                # numpy's float: a zero depth gives inf, as it always has
+                self.depth_input.EvalBasicVector(context).value()[0],
+                self.theta_u_CdC_input.EvalBasicVector(context).value(),
             )
         )
 
@@ -361,7 +388,11 @@ class Adjoint(DiscreteLeafSystem):
     def __init__(self, X_PC: RigidTransform):
         super().__init__()
         self._X_PC = rigid_transform(X_PC, "X_PC")
-        self._A_d = TWIST_SWAP @ adjoint_matrix(self._X_PC) @ TWIST_SWAP
+        self._A_d = np.ascontiguousarray(
+            TWIST_SWAP @ adjoint_matrix(self._X_PC) @ TWIST_SWAP
+        )
+        self._core_matvec = _core_function("matvec")
+        self._V_P_P = np.empty(6)
         self.V_C_C_input = self.DeclareVectorInputPort("V_C_C", 6)
         # Recompute only when the (held) input changes, not at every
         # integrator stage of the continuous plant.
@@ -379,7 +410,12 @@ class Adjoint(DiscreteLeafSystem):
         return self._X_PC
 
     def _calc_V_P_P(self, context, output):
-        output.set_value(self._A_d @ self.V_C_C_input.Eval(context))  # eq. 3
+        V_C_C = self.V_C_C_input.EvalBasicVector(context).value()
+        if self._core_matvec is None:
+            output.set_value(self._A_d @ V_C_C)  # eq. 3
+            return
+        self._core_matvec(self._A_d, V_C_C, self._V_P_P)  # eq. 3
+        output.SetFromVector(self._V_P_P)
 
 
 class CableJacobian(DiscreteLeafSystem):
@@ -402,6 +438,10 @@ class CableJacobian(DiscreteLeafSystem):
             raise ConfigError(f"robot: expected a Robot, got {type(robot).__name__}")
         self._robot = robot
         m = robot.num_cables
+        self._core_velocity = _core_function("cable_velocity")
+        self._p_WA = np.ascontiguousarray(robot.p_WA, dtype=float)
+        self._p_PB = np.ascontiguousarray(robot.p_PB, dtype=float)
+        self._l_dot = np.empty(m)
         self.V_P_P_input = self.DeclareVectorInputPort("V_P_P", 6)
         self.X_WP_hat_input = self.DeclareAbstractInputPort(
             "X_WP_hat", AbstractValue.Make(RigidTransform())
@@ -417,8 +457,16 @@ class CableJacobian(DiscreteLeafSystem):
         )
 
     def _calc_cable_velocity(self, context, output):
-        A_hat = jacobian(self._robot, self.X_WP_hat_input.Eval(context))  # eq. 6
-        output.set_value(A_hat @ self.V_P_P_input.Eval(context))  # eq. 5
+        X_WP_hat = self.X_WP_hat_input.Eval(context)
+        V_P_P = self.V_P_P_input.EvalBasicVector(context).value()
+        if self._core_velocity is None:
+            A_hat = jacobian(self._robot, X_WP_hat)  # eq. 6
+            output.set_value(A_hat @ V_P_P)  # eq. 5
+            return
+        # Eq. 5-6 in one call; GetAsMatrix34's transpose is a C-ordered view.
+        M = X_WP_hat.GetAsMatrix34().T
+        self._core_velocity(self._p_WA, self._p_PB, M, V_P_P, self._l_dot)
+        output.SetFromVector(self._l_dot)
 
 
 class PoseEstimator(DiscreteLeafSystem):
@@ -463,6 +511,8 @@ class PoseEstimator(DiscreteLeafSystem):
         q0 = X_WP0.rotation().ToQuaternion().wxyz()
         self._quat_index = self.DeclareDiscreteState(q0)
         self._p_index = self.DeclareDiscreteState(X_WP0.translation())
+        self._core_step = _core_function("pose_step")
+        self._qp = np.empty(7)
 
         self.V_P_P_input = self.DeclareVectorInputPort("V_P_P", 6)
         self._with_correction = bool(with_correction)
@@ -515,9 +565,15 @@ class PoseEstimator(DiscreteLeafSystem):
             q_state.set_value(-q_new if q_new @ q < 0.0 else q_new)
             p_state.set_value(X.translation())
             return
-        # Scalar arithmetic on Python floats, except the 3×3 product
-        # and the dot product, which stay numpy's for their rounding.
-        dq, dp = se3_exp_scalar(self.V_P_P_input.Eval(context), self._period)
+        V_P_P = self.V_P_P_input.EvalBasicVector(context).value()
+        if self._core_step is not None:
+            self._core_step(q, p, V_P_P, self._period, self._qp)
+            q_state.set_value(self._qp[0:4])
+            p_state.set_value(self._qp[4:7])
+            return
+        # The reference: scalar arithmetic on Python floats, except the 3×3
+        # product and the dot product (numpy's).
+        dq, dp = se3_exp_scalar(V_P_P, self._period)
         q = q.tolist()
         q_new = np.array(quaternion_product(q, dq))
         q_new /= math.sqrt(float(q_new @ q_new))

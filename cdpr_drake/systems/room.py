@@ -73,7 +73,9 @@ class RoomMonitor(DiscreteLeafSystem):
         self._pair_index = pair_index(self.pairs)
         # The box's corners about P and each pair's limit, made once.
         signs = np.array(list(itertools.product((-1, 1), repeat=3)), dtype=float)
-        self._corners_P = signs * (0.5 * np.asarray(robot.platform_size))
+        self._corners_P = np.ascontiguousarray(
+            signs * (0.5 * np.asarray(robot.platform_size))
+        )
         cable = np.array([kind == "cable" for kind, _, _ in self.pairs], dtype=bool)
         self._platform = ~cable
         self._limit = np.where(
@@ -82,6 +84,9 @@ class RoomMonitor(DiscreteLeafSystem):
         core = compiled_core()
         # A build of the core from before its room function: numpy.
         self._core = core if hasattr(core, "room") else None
+        self._core_outside = getattr(core, "box_outside", None)
+        self._frame_min = np.ascontiguousarray(self.room.frame_min_W, dtype=float)
+        self._frame_max = np.ascontiguousarray(self.room.frame_max_W, dtype=float)
         self.names = [
             f"C{i + 1}-C{j + 1}" if kind == "cable" else f"C{i + 1}-platform"
             for kind, i, j in self.pairs
@@ -133,6 +138,14 @@ class RoomMonitor(DiscreteLeafSystem):
         outside the frame (model.room.collision's test, its corners computed
         the same way); collision then says how."""
         room = self.room
+        if self._core_outside is not None:
+            return self._core_outside(
+                X_WP.GetAsMatrix34().T,
+                self._corners_P,
+                room.floor_z_m,
+                self._frame_min,
+                self._frame_max,
+            )
         corners = X_WP.translation() + self._corners_P @ X_WP.rotation().matrix().T
         return bool(
             corners[:, 2].min() < room.floor_z_m

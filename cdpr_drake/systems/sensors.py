@@ -21,6 +21,8 @@ from cdpr_drake.common.errors import (
 )
 from cdpr_drake.model.robot import SENSOR_LOCATIONS, Robot
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+from cdpr_drake.systems.noise import NoiseBlocks
+from cdpr_drake.systems.plant import compiled_core
 
 # spawn_key prefixes of the two random streams derived from the seed.
 _BIAS_STREAM = 0
@@ -53,7 +55,8 @@ class TensionSensors(DiscreteLeafSystem):
     sample k from stream (1, k), where k counts the samples and is kept in a
     second discrete state group. So a sample depends only on (seed, k): not on
     how many contexts were made, and cloning or restoring a context replays
-    the same noise.
+    the same noise. The draws are made a few samples ahead
+    (systems/noise.py), which changes when they are made, not what.
 
     Parameters (defaults in TensionSensorConfig, model/robot.py): min_N −25, max_N
     75, accuracy_N 0.24, repeatability_N 0.01, all in N.
@@ -94,6 +97,9 @@ class TensionSensors(DiscreteLeafSystem):
         self._seed = int(seed)
         self._ideal = bool(ideal)
         self._repeatability_N = 0.0 if ideal else repeatability_N
+        self._noise = NoiseBlocks(self._draw_noise)
+        self._core_sample = getattr(compiled_core(), "sensor_sample", None)
+        self._tau = np.empty(m)
         if ideal:
             self._bias = np.zeros(m)
         else:
@@ -143,16 +149,35 @@ class TensionSensors(DiscreteLeafSystem):
         """The per-sensor bias b, N (a copy)."""
         return self._bias.copy()
 
+    def noise(self, k: int) -> np.ndarray:
+        """n_k (m), the noise of sample k: a pure function of (seed, k)."""
+        return self._noise(k)
+
+    def _draw_noise(self, k: int) -> np.ndarray:
+        rng = np.random.default_rng(
+            np.random.SeedSequence(self._seed, spawn_key=(_NOISE_STREAM, k))
+        )
+        return rng.normal(0.0, self._repeatability_N, self._m)
+
     def _sample(self, context, discrete_state):
-        # Runs at the sensor rate (≤ 512 Hz), so a fresh Generator per sample
-        # is cheap enough and keeps every sample a pure function of (seed, k).
         k = int(context.get_discrete_state(self._count_index).GetAtIndex(0))
-        tau = self.tension_true_input.Eval(context) + self._bias
-        if self._repeatability_N > 0:
-            rng = np.random.default_rng(
-                np.random.SeedSequence(self._seed, spawn_key=(_NOISE_STREAM, k))
+        noise = self.noise(k) if self._repeatability_N > 0 else None
+        if self._core_sample is not None:  # the same arithmetic in one call
+            tau = self._tau
+            self._core_sample(
+                self.tension_true_input.EvalBasicVector(context).value(),
+                self._bias,
+                noise,
+                self._min_N,
+                self._max_N,
+                tau,
             )
-            tau += rng.normal(0.0, self._repeatability_N, self._m)
+            discrete_state.set_value(self._measured_index, tau)
+            discrete_state.get_mutable_vector(self._count_index).SetAtIndex(0, k + 1.0)
+            return
+        tau = self.tension_true_input.Eval(context) + self._bias
+        if noise is not None:
+            tau += noise
         # np.clip's Python wrapper costs more than the two ufuncs it runs;
         # these give the same values (NaN passes through both).
         np.maximum(tau, self._min_N, out=tau)

@@ -1,5 +1,7 @@
 """The tension correction algorithm (TCA) of paper Sec. III, eq. 11."""
 
+import numpy as np
+
 from cdpr_drake.common.errors import (
     finite_number,
     non_negative_number,
@@ -8,6 +10,7 @@ from cdpr_drake.common.errors import (
 )
 from cdpr_drake.model.tca import tension_correction
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+from cdpr_drake.systems.plant import compiled_core
 
 
 class TensionCorrection(DiscreteLeafSystem):
@@ -48,6 +51,8 @@ class TensionCorrection(DiscreteLeafSystem):
         self._period = period
         self._enabled = bool(enabled)
 
+        self._core_tca = getattr(compiled_core(), "tca", None)
+        self._delta_l_dot = np.empty(m)
         self.tension_measured_input = self.DeclareVectorInputPort("tension_measured", m)
         self._correction_index = self.DeclareDiscreteState(m)
         if self._enabled:
@@ -67,8 +72,10 @@ class TensionCorrection(DiscreteLeafSystem):
         return self._enabled
 
     def _update(self, context, discrete_state):
-        discrete_state.get_mutable_vector(self._correction_index).set_value(
-            tension_correction(
-                self.tension_measured_input.Eval(context), self._tau_t, self._k_c
-            )
-        )
+        tau_m = self.tension_measured_input.EvalBasicVector(context).value()
+        if self._core_tca is None:
+            delta_l_dot = tension_correction(tau_m, self._tau_t, self._k_c)
+        else:  # the same formula, the same bits, in one call
+            delta_l_dot = self._delta_l_dot
+            self._core_tca(tau_m, self._tau_t, self._k_c, delta_l_dot)
+        discrete_state.get_mutable_vector(self._correction_index).set_value(delta_l_dot)
