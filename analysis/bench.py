@@ -36,6 +36,7 @@ import json
 import math
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -53,6 +54,7 @@ from cdpr_drake.assembly.plant_demo import (
     initial_pose,
     scripted_length_profile,
 )
+from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.robot import load_robot
 from cdpr_drake.simulation.plant_demo import simulate_plant_only
 from cdpr_drake.simulation.run_dir import versions
@@ -180,6 +182,11 @@ TARGETS = {
     "sweep_fixed_cost_s": ("<=", 3.0),
     # SIGTERM to a stopped run, its files written, whatever its pacing.
     "stop_latency_s": ("<=", 1.0),
+    # Against another checkout (bench --against, the commit before this
+    # round): E4's loop and a tracking lap with TCA, as fast as this many
+    # times, in paired runs on the same machine.
+    "e4_loop_vs_before": (">=", 1.4),
+    "tracking_lap_vs_before": (">=", 1.8),
 }
 
 
@@ -349,6 +356,95 @@ def process_time(args: list[str], repeat: int = 1) -> float:
             subprocess.run(cmd, check=True, capture_output=True, cwd=tmp)
             best = min(best, time.perf_counter() - start)
     return best
+
+
+# E4's loop as a checkout's own benchmark measures it (e4_loop: best of 3
+# in one process, warm), whichever of the two layouts this project has had.
+_E4_LOOP_SCRIPT = f"""
+try:
+    from analysis.bench import e4_loop
+except ImportError:
+    from cdpr_drake.bench import e4_loop
+print(e4_loop("geometric", {E4_DURATION_S!r}, 3)["loop_wall_s"])
+"""
+
+# A tracking lap with TCA: a two-lap run's wall_time_per_lap_s (meta.json).
+_TRACKING_ARGS = ["tracking", "--laps", "2", "--no-plot", "--out", "tracking"]
+
+
+def other_checkout_python(folder) -> Path:
+    """The Python of the checkout at `folder` (its .venv, from `make venv`
+    there), or ConfigError naming --against."""
+    folder = Path(folder)
+    python = folder / ".venv" / "bin" / "python"
+    if not (python.exists() and (folder / ".venv" / "bin" / "cdpr-drake").exists()):
+        raise ConfigError(
+            f"--against: expected a checkout of cdpr_drake with its .venv "
+            f"(run `make venv` in it), got {folder}"
+        )
+    return python
+
+
+def _e4_loop_in(python: Path, root: Path) -> float:
+    done = subprocess.run(
+        [str(python), "-c", _E4_LOOP_SCRIPT],
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=root,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
+    return float(done.stdout.split()[-1])
+
+
+def _tracking_lap_in(python: Path, root: Path) -> float:
+    cli = python.with_name("cdpr-drake")
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run(
+            [str(cli), *_TRACKING_ARGS], check=True, capture_output=True, cwd=tmp
+        )
+        meta = json.loads((Path(tmp) / "tracking" / "meta.json").read_text())
+    return float(meta["wall_time_per_lap_s"])
+
+
+def against(folder, repeat: int = 3) -> dict:
+    """This checkout against the one at `folder`, alternately, `repeat`
+    times each, every measurement a fresh process: E4's loop (geometric,
+    default logging; each checkout's e4_loop, the best of 3 warm runs)
+    and a tracking lap with TCA (a two-lap run's wall_time_per_lap_s).
+    Returns per figure the times of both, and the ratio of the medians
+    (theirs over ours: above 1, this checkout is faster)."""
+    folder = Path(folder).resolve()
+    sides = {
+        "before": (other_checkout_python(folder), folder),
+        "now": (Path(sys.executable), Path(__file__).resolve().parents[1]),
+    }
+    out = {"against": str(folder)}
+    for name, measure in (("e4_loop", _e4_loop_in), ("tracking_lap", _tracking_lap_in)):
+        times = {"before": [], "now": []}
+        for _ in range(repeat):
+            for who, (python, root) in sides.items():
+                times[who].append(measure(python, root))
+        before, now = (statistics.median(times[w]) for w in ("before", "now"))
+        out[name] = {**{f"{w}_s": t for w, t in times.items()}, "ratio": before / now}
+    out["e4_loop_vs_before"] = out["e4_loop"]["ratio"]
+    out["tracking_lap_vs_before"] = out["tracking_lap"]["ratio"]
+    return out
+
+
+def tracking_lap(repeat: int = 3) -> dict:
+    """A one-lap tracking run with TCA (geometric camera, the default
+    scenario): the best wall time of its loop, per lap."""
+    from cdpr_drake.model.tracking import load_tracking_scenario
+    from cdpr_drake.simulation.tracking import simulate_tracking
+
+    best = math.inf
+    for _ in range(repeat):
+        metrics, _ = simulate_tracking(load_tracking_scenario("tracking", ["laps=1"]))
+        if metrics["status"] != "ok":
+            raise RuntimeError(f"tracking: {metrics['failure_reason']}")
+        best = min(best, metrics["wall_time_per_lap_s"])
+    return {"wall_time_per_lap_s": best, "laps_700_min": 700 * best / 60}
 
 
 def stop_latency(repeat: int = 3) -> dict:
@@ -1215,9 +1311,15 @@ def verdict(name, value) -> str:
     return f"{'met' if ok else 'NOT met'} (target {op} {bound:g})"
 
 
-def run_benchmarks(repeat: int = 3, quick: bool = False, stream=print) -> dict:
+def run_benchmarks(
+    repeat: int = 3, quick: bool = False, stream=print, against_folder=None
+) -> dict:
     """Measures every speed figure and prints them with the targets.
-    With quick, the rendered `reproduce` (about 20 s) is not timed."""
+    With quick, the rendered `reproduce` (about 20 s) is not timed; with
+    against_folder (another checkout, its .venv made), E4's loop and a
+    tracking lap are also timed there and here alternately."""
+    if against_folder is not None:
+        other_checkout_python(against_folder)  # a bad folder fails at once
     r = {"machine": machine()}
     m = r["machine"]
     v = m["versions"]
@@ -1391,6 +1493,33 @@ def run_benchmarks(repeat: int = 3, quick: bool = False, stream=print) -> dict:
             f"{cl['closed_loop_peer_error_deg']:.3f} deg over "
             f"{cl['samples_compared']} control instants: "
             + verdict("closed_loop_peer_error_mm", cl["closed_loop_peer_error_mm"])
+        )
+
+    r["tracking"] = tl = tracking_lap(repeat)
+    stream(
+        f"tracking, geometric, one 15 s lap with TCA: {tl['wall_time_per_lap_s']:.3f}"
+        f" s a lap (700 laps in {tl['laps_700_min']:.1f} min)"
+    )
+    r["e4_loop_vs_before"] = r["tracking_lap_vs_before"] = None
+    if against_folder is not None:
+        r["against"] = ag = against(against_folder, repeat)
+        r["e4_loop_vs_before"] = ag["e4_loop_vs_before"]
+        r["tracking_lap_vs_before"] = ag["tracking_lap_vs_before"]
+        for name, label in (
+            ("e4_loop", "E4's loop"),
+            ("tracking_lap", "a tracking lap"),
+        ):
+            a = ag[name]
+            stream(
+                f"{label} against {ag['against']}, paired ({repeat} each, medians): "
+                f"{statistics.median(a['now_s']):.3f} s here, "
+                f"{statistics.median(a['before_s']):.3f} s there, "
+                f"{a['ratio']:.2f}x: " + verdict(f"{name}_vs_before", a["ratio"])
+            )
+    else:
+        stream(
+            "against the commit before this round: not measured (bench --against "
+            "FOLDER, a checkout of it with its .venv)"
         )
 
     r["loop_profile"] = lp = loop_profile()

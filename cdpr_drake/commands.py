@@ -249,6 +249,13 @@ def add_all(sub) -> None:
     p.add_argument(
         "--quick", action="store_true", help="skip the rendered reproduce (~20 s)"
     )
+    p.add_argument(
+        "--against",
+        default=None,
+        metavar="FOLDER",
+        help="also time E4's loop and a tracking lap in this other checkout "
+        "(its .venv made by `make venv`), alternately with this one",
+    )
     p.set_defaults(func=bench)
 
 
@@ -392,7 +399,9 @@ def bench(args) -> int:
 
     if args.repeat < 1:
         raise ConfigError(f"--repeat: expected at least 1, got {args.repeat}")
-    results = run_benchmarks(repeat=args.repeat, quick=args.quick)
+    results = run_benchmarks(
+        repeat=args.repeat, quick=args.quick, against_folder=args.against
+    )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
     return 0

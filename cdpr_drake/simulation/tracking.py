@@ -48,11 +48,6 @@ from cdpr_drake.simulation.run_dir import RunDirectory
 from cdpr_drake.simulation.signals import StreamedSignals
 
 
-def _rotation_angle(R) -> float:
-    c = (np.trace(R) - 1.0) / 2.0
-    return math.acos(min(1.0, max(-1.0, c)))
-
-
 class _LapStatistics:
     """Running statistics of one lap, sampled at the control period."""
 
@@ -72,8 +67,8 @@ class _LapStatistics:
 
     def add(self, tau, n_slack, e_pos, e_ang, e_px, e_norm, corrected):
         self.n += 1
-        self.min_tension = min(self.min_tension, float(np.min(tau)))
-        self.max_tension = max(self.max_tension, float(np.max(tau)))
+        self.min_tension = min(self.min_tension, float(tau.min()))
+        self.max_tension = max(self.max_tension, float(tau.max()))
         self.max_slack = max(self.max_slack, n_slack)
         self.slack_samples += n_slack > 0
         self.est_pos += e_pos
@@ -162,13 +157,21 @@ class _TrackingEnding(RunEnding):
         if failure:
             return self.fail(failure)
         # Statistics of this sample.
+        # Once a control period: scalar arithmetic where numpy's calls on
+        # 3-vectors cost more than the numbers.
         X_WP = h.plant.X_WP_output.Eval(pc)
         X_hat = h.estimator.X_WP_hat_output.Eval(self._context(h.estimator, root))
-        e_pos = float(np.linalg.norm(X_hat.translation() - X_WP.translation()))
-        e_ang = _rotation_angle((X_hat.rotation().inverse() @ X_WP.rotation()).matrix())
+        e_pos = math.dist(X_hat.translation().tolist(), X_WP.translation().tolist())
+        # trace(R̂ᵀ R) is the sum of the entries of R̂ ∘ R.
+        c = (
+            float((X_hat.rotation().matrix() * X_WP.rotation().matrix()).sum() - 1.0)
+            / 2.0
+        )
+        e_ang = math.acos(min(1.0, max(-1.0, c)))
         s = h.feature_extraction.features_output.Eval(fc)
         e = s - self.s_star
-        e_px = self.f_px * float(np.hypot(e[3], e[4]))
+        e_norm = math.sqrt(float(e @ e))
+        e_px = self.f_px * math.hypot(e[3], e[4])
         corrected = False
         if h.fixed_extraction is not None:
             corrected = (
@@ -177,12 +180,10 @@ class _TrackingEnding(RunEnding):
                 )[0]
                 > 0.5
             )
-        n_slack = int(np.sum(tau < self.tau_t))
+        n_slack = int((tau < self.tau_t).sum())
         self.pose_error_sum += e_pos
         self.samples += 1
-        self.current.add(
-            tau, n_slack, e_pos, e_ang, e_px, float(np.linalg.norm(e)), corrected
-        )
+        self.current.add(tau, n_slack, e_pos, e_ang, e_px, e_norm, corrected)
         if t >= self.next_stability:
             self.next_stability = t + self.s.stability_check_period_s
             min_eig = h.monitor.stability_output.Eval(self._context(h.monitor, root))[0]

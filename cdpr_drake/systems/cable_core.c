@@ -1804,6 +1804,180 @@ core_sensor_sample(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_RETURN_NONE;
 }
 
+
+/* x = R v + p for a pose given as (r, p) with r row-major. */
+static inline void
+transform_point(const double *r, const double *p, const double *v, double *x)
+{
+    for (int i = 0; i < 3; i++) {
+        x[i] = p[i] + (r[3 * i] * v[0] + r[3 * i + 1] * v[1] + r[3 * i + 2] * v[2]);
+    }
+}
+
+PyDoc_STRVAR(features_doc,
+             "features_2half(R_CT, p_CT, X_CdT, out) -> bool\n\n"
+             "The 2½D features of the tag's pose (R_CT row-major, p_CT with\n"
+             "p_CT.z > 0) against X_CdT (12: R_CdT row-major, then p_CdT),\n"
+             "model.features.features_with_rotation's formulas: out (25) =\n"
+             "[s (6), Z, θu (3), x_o, y_o, 1, X_CT as 3x4 row-major], the\n"
+             "FeatureExtraction's state. False where θu needs the reference\n"
+             "(not a rotation).");
+
+static PyObject *
+core_features_2half(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError,
+                        "features_2half(R_CT, p_CT, X_CdT, out): 4 arguments");
+        return NULL;
+    }
+    Py_buffer vr, vp, vd, vo;
+    if (get_vector(args[0], &vr, 9, 0, "R_CT") != 0) {
+        return NULL;
+    }
+    if (get_vector(args[1], &vp, 3, 0, "p_CT") != 0) {
+        PyBuffer_Release(&vr);
+        return NULL;
+    }
+    if (get_vector(args[2], &vd, 12, 0, "X_CdT") != 0) {
+        PyBuffer_Release(&vp);
+        PyBuffer_Release(&vr);
+        return NULL;
+    }
+    if (get_vector(args[3], &vo, 25, 1, "out") != 0) {
+        PyBuffer_Release(&vd);
+        PyBuffer_Release(&vp);
+        PyBuffer_Release(&vr);
+        return NULL;
+    }
+    const double *R = vr.buf, *p = vp.buf, *D = vd.buf;
+    double *out = vo.buf;
+    /* X_CdC = X_CdT · X_CT⁻¹: R_CdC = R_CdT R_CTᵀ, p_CdC = p_CdT − R_CdC p_CT */
+    double Rc[9];
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            Rc[3 * i + j] = D[3 * i] * R[3 * j] + D[3 * i + 1] * R[3 * j + 1] +
+                            D[3 * i + 2] * R[3 * j + 2];
+        }
+    }
+    double tu[3];
+    const int ok = theta_u_rows(Rc, tu);
+    if (ok) {
+        const double Z = p[2];
+        const double x = p[0] / Z, y = p[1] / Z;
+        for (int i = 0; i < 3; i++) {
+            out[i] = D[9 + i] - (Rc[3 * i] * p[0] + Rc[3 * i + 1] * p[1] +
+                                 Rc[3 * i + 2] * p[2]);
+        }
+        out[3] = x;
+        out[4] = y;
+        out[5] = tu[2];
+        out[6] = Z;
+        out[7] = tu[0];
+        out[8] = tu[1];
+        out[9] = tu[2];
+        out[10] = x;
+        out[11] = y;
+        out[12] = 1.0;
+        for (int i = 0; i < 3; i++) {
+            out[13 + 4 * i] = R[3 * i];
+            out[14 + 4 * i] = R[3 * i + 1];
+            out[15 + 4 * i] = R[3 * i + 2];
+            out[16 + 4 * i] = p[i];
+        }
+    }
+    PyBuffer_Release(&vo);
+    PyBuffer_Release(&vd);
+    PyBuffer_Release(&vp);
+    PyBuffer_Release(&vr);
+    return PyBool_FromLong(ok);
+}
+
+PyDoc_STRVAR(project_tag_doc,
+             "project_tag(M_WP, X_CP, X_WT, p_TQ, camera, out) -> bool\n\n"
+             "The ideal pinhole's view of the tag (systems.camera.\n"
+             "GeometricCamera without lens): X_CT = X_CP · X_WP⁻¹ · X_WT with\n"
+             "M_WP the platform's pose as GetAsMatrix34().T (Rᵀ row-major,\n"
+             "then p), X_CP and X_WT (12: R row-major, then p), the corners\n"
+             "p_TQ (4 x 3) and camera = (fx, fy, cx, cy, width, height). The\n"
+             "corners' pixels go into out (9: u0, v0, ..., u3, v3, 1, the\n"
+             "camera's state); returns whether the tag faces the camera with\n"
+             "every corner in front of it and in the image.");
+
+static PyObject *
+core_project_tag(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError,
+                        "project_tag(M_WP, X_CP, X_WT, p_TQ, camera, out): "
+                        "6 arguments");
+        return NULL;
+    }
+    Py_buffer v[6];
+    static const char *names[6] = {"M_WP", "X_CP", "X_WT", "p_TQ", "camera", "out"};
+    static const Py_ssize_t sizes[6] = {12, 12, 12, 12, 6, 9};
+    for (int k = 0; k < 6; k++) {
+        if (get_vector(args[k], &v[k], sizes[k], k == 5, names[k]) != 0) {
+            while (k-- > 0) {
+                PyBuffer_Release(&v[k]);
+            }
+            return NULL;
+        }
+    }
+    const double *M = v[0].buf, *A = v[1].buf, *B = v[2].buf, *Q = v[3].buf,
+                 *cam = v[4].buf;
+    double *out = v[5].buf;
+    /* X_PW = X_WP⁻¹: R_PW = R_WPᵀ (M's first nine, row-major), p_PW = −R_PW p_WP */
+    double Rpw[9], ppw[3], Rcw[9], pcw[3], Rct[9], pct[3];
+    for (int i = 0; i < 9; i++) {
+        Rpw[i] = M[i];
+    }
+    for (int i = 0; i < 3; i++) {
+        ppw[i] = -(Rpw[3 * i] * M[9] + Rpw[3 * i + 1] * M[10] + Rpw[3 * i + 2] * M[11]);
+    }
+    /* X_CW = X_CP · X_PW, then X_CT = X_CW · X_WT */
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            Rcw[3 * i + j] = A[3 * i] * Rpw[j] + A[3 * i + 1] * Rpw[3 + j] +
+                             A[3 * i + 2] * Rpw[6 + j];
+        }
+    }
+    transform_point(A, A + 9, ppw, pcw);
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            Rct[3 * i + j] = Rcw[3 * i] * B[j] + Rcw[3 * i + 1] * B[3 + j] +
+                             Rcw[3 * i + 2] * B[6 + j];
+        }
+    }
+    transform_point(Rcw, pcw, B + 9, pct);
+    /* The printed face towards the camera: p_CT · z_T < 0. */
+    int visible = pct[0] * Rct[2] + pct[1] * Rct[5] + pct[2] * Rct[8] < 0.0;
+    const double u_max = cam[4] - 0.5, v_max = cam[5] - 0.5;
+    for (int k = 0; k < 4 && visible; k++) {
+        double c[3];
+        transform_point(Rct, pct, Q + 3 * k, c);
+        if (!(c[2] > 0.0)) {
+            visible = 0;
+            break;
+        }
+        const double u = c[0] / c[2] * cam[0] + cam[2];
+        const double w = c[1] / c[2] * cam[1] + cam[3];
+        if (!(-0.5 <= u && u <= u_max && -0.5 <= w && w <= v_max)) {
+            visible = 0;
+            break;
+        }
+        out[2 * k] = u;
+        out[2 * k + 1] = w;
+    }
+    out[8] = 1.0;
+    for (int k = 5; k >= 0; k--) {
+        PyBuffer_Release(&v[k]);
+    }
+    return PyBool_FromLong(visible);
+}
+
 static PyMethodDef methods[] = {
     {"plant", (PyCFunction)(void (*)(void))core_plant, METH_FASTCALL, plant_doc},
     {"winches", (PyCFunction)(void (*)(void))core_winches, METH_FASTCALL,
@@ -1819,6 +1993,10 @@ static PyMethodDef methods[] = {
      pose_step_doc},
     {"matvec", (PyCFunction)(void (*)(void))core_matvec, METH_FASTCALL, matvec_doc},
     {"tca", (PyCFunction)(void (*)(void))core_tca, METH_FASTCALL, tca_doc},
+    {"features_2half", (PyCFunction)(void (*)(void))core_features_2half,
+     METH_FASTCALL, features_doc},
+    {"project_tag", (PyCFunction)(void (*)(void))core_project_tag, METH_FASTCALL,
+     project_tag_doc},
     {"sensor_sample", (PyCFunction)(void (*)(void))core_sensor_sample, METH_FASTCALL,
      sensor_sample_doc},
     {"box_outside", (PyCFunction)(void (*)(void))core_box_outside, METH_FASTCALL,

@@ -56,6 +56,13 @@ from cdpr_drake.model.lens import distort
 from cdpr_drake.model.tag import tag_corners_T, tag_mesh_path
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 from cdpr_drake.systems.noise import NoiseBlocks
+from cdpr_drake.systems.plant import compiled_core
+
+
+def _packed(X: RigidTransform) -> np.ndarray:
+    """X as the compiled core reads a constant pose: R row-major, then p."""
+    M = X.GetAsMatrix34()
+    return np.concatenate([M[:, 0:3].ravel(), M[:, 3]])
 
 
 class GeometricCamera(DiscreteLeafSystem):
@@ -116,6 +123,15 @@ class GeometricCamera(DiscreteLeafSystem):
             "X_WP", AbstractValue.Make(RigidTransform())
         )
         self._lens = lens
+        # The ideal pinhole's frame in one compiled call (a lens: Python).
+        self._core_project = (
+            getattr(compiled_core(), "project_tag", None) if lens is None else None
+        )
+        self._X_CP = _packed(self._X_PC.inverse())
+        self._X_WT_packed = _packed(self._X_WT)
+        self._p_TQ_rows = np.ascontiguousarray(tag_corners_T(self._tag_size))
+        self._camera = np.array([*self._fc, self._width, self._height], dtype=float)
+        self._frame = np.empty(9)
         self.V_WP_W_input = None
         if lens is not None:
             self._fc = lens.intrinsics(self._K)
@@ -158,6 +174,9 @@ class GeometricCamera(DiscreteLeafSystem):
         return RigidTransform(R, X_WP.translation() - delay * v)
 
     def _update(self, context, state):
+        if self._core_project is not None:
+            self._update_compiled(context, state)
+            return
         X_CT = self.X_CT(self._frame_pose(context))
         x = state.get_mutable_discrete_state().get_mutable_vector(self._state)
         # tag_in_view and project_tag_corners in one pass, with one projection
@@ -192,6 +211,22 @@ class GeometricCamera(DiscreteLeafSystem):
             k = int(round(context.get_time() / self._period))
             uv = (np.array(uv) + self._pixel_noise(k)).tolist()
         x.SetFromVector(np.array([*uv, 1.0]))
+
+    def _update_compiled(self, context, state):
+        """_update's frame (no lens) by the compiled core: the same pinhole,
+        the same tests, rounded its own way."""
+        x = state.get_mutable_discrete_state().get_mutable_vector(self._state)
+        frame = self._frame
+        M_WP = self._frame_pose(context).GetAsMatrix34().T
+        if not self._core_project(
+            M_WP, self._X_CP, self._X_WT_packed, self._p_TQ_rows, self._camera, frame
+        ):
+            x.SetAtIndex(8, 0.0)
+            return
+        if self._sigma > 0:
+            k = int(round(context.get_time() / self._period))
+            frame[:8] += self._pixel_noise(k)
+        x.SetFromVector(frame)
 
     def _draw_pixel_noise(self, k: int) -> np.ndarray:
         """Frame k's pixel noise (8), from a generator seeded by (seed, k),

@@ -20,6 +20,7 @@ import dataclasses
 import math
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 
@@ -584,5 +585,10 @@ class PoseEstimator(DiscreteLeafSystem):
     def _calc_X_WP_hat(self, context, output):
         q = context.get_discrete_state(self._quat_index).get_value()
         p = context.get_discrete_state(self._p_index).get_value()
+        if self._core_step is not None:
+            # With the compiled step: Drake's rotation of the quaternion, one
+            # call (the same matrix to rounding).
+            output.set_value(RigidTransform(Quaternion(q), p))
+            return
         R_WP = np.array(rotation_rows_from_quaternion(q.tolist()))
         output.set_value(RigidTransform(RotationMatrix(R_WP), p))

@@ -18,6 +18,7 @@ from cdpr_drake.model.features import (
 )
 from cdpr_drake.model.tag import tag_corners_T, tag_dictionary
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+from cdpr_drake.systems.plant import compiled_core
 
 
 def make_detector() -> cv2.aruco.ArucoDetector:
@@ -56,6 +57,14 @@ def tag_pose_from_corners(corners_px, K: np.ndarray, tag_size: float):
 
 def _tag_pose(corners_px, K: np.ndarray, p_TQ: np.ndarray):
     """tag_pose_from_corners with the object points p_TQ (4×3) given."""
+    pose = _pnp(corners_px, K, p_TQ)
+    if pose is None:
+        return None
+    return RigidTransform(RotationMatrix(pose[0]), pose[1])
+
+
+def _pnp(corners_px, K: np.ndarray, p_TQ: np.ndarray):
+    """(R_CT (3×3), p_CT (3,)) by solvePnP, or None."""
     ok, rvec, tvec = cv2.solvePnP(
         p_TQ,
         np.asarray(corners_px, dtype=float).reshape(4, 1, 2),
@@ -66,7 +75,7 @@ def _tag_pose(corners_px, K: np.ndarray, p_TQ: np.ndarray):
     if not ok:
         return None
     R, _ = cv2.Rodrigues(rvec)
-    return RigidTransform(RotationMatrix(R), tvec.reshape(3))
+    return R, tvec.reshape(3)
 
 
 # Layout of the state vector of an update (`_state_vector`), one discrete
@@ -141,6 +150,16 @@ class FeatureExtraction(DiscreteLeafSystem):
         self._tag_id = config.tag_id
         self._X_CdT = config.X_CdT_transform()
         self._p_TQ = tag_corners_T(self._tag_size)  # the PnP's object points
+        # The 2½D features in one compiled call (not for IBVS, whose corner
+        # features need the pose itself).
+        self._core_features = (
+            None
+            if self.law == "ibvs"
+            else getattr(compiled_core(), "features_2half", None)
+        )
+        M = self._X_CdT.GetAsMatrix34()
+        self._X_CdT_packed = np.concatenate([M[:, 0:3].ravel(), M[:, 3]])
+        self._state = np.empty(_X.stop)
         if source == "image":
             self._detector = make_detector()
             k = config.intrinsics
@@ -244,14 +263,19 @@ class FeatureExtraction(DiscreteLeafSystem):
 
     def _update(self, context, discrete_state):
         corners = self.corners(context)
-        X_CT = None
+        pose = None
         if corners is not None:
-            X_CT = _tag_pose(corners, self._K, self._p_TQ)
-        if X_CT is None or X_CT.translation()[2] <= 0.0:
+            pose = _pnp(corners, self._K, self._p_TQ)
+        if pose is None or pose[1][2] <= 0.0:
             # Hold the rest.
             discrete_state.get_mutable_vector(self._vis_index).SetAtIndex(0, 0.0)
             return
-        x = self._state_vector(X_CT, 1.0, corners)
+        R_CT, p_CT = pose
+        x = self._state
+        core = self._core_features
+        if core is None or not core(R_CT, p_CT, self._X_CdT_packed, x):
+            X_CT = RigidTransform(RotationMatrix(R_CT), p_CT)
+            x = self._state_vector(X_CT, 1.0, corners)
         for sl, index in self._groups:
             discrete_state.get_mutable_vector(index).SetFromVector(x[sl])
 

@@ -1,11 +1,17 @@
 """The benchmark's pieces measure what they say (not how fast: speed targets
 live in `make bench`, never in timed tests)."""
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from analysis import bench
 from analysis.bench import (
     TARGETS,
+    against,
     camera_frame_costs,
     closed_loop_peer_run,
     floor,
@@ -16,6 +22,7 @@ from analysis.bench import (
     verdict,
 )
 from cdpr_drake.assembly.closed_loop import FIG4_BLOCKS
+from cdpr_drake.common.errors import ConfigError
 from cdpr_drake.model.scenario import load_scenario
 from cdpr_drake.simulation.closed_loop import simulate
 
@@ -92,3 +99,50 @@ def test_loop_profile_times_each_block():
     assert blocks["VisualServoLaw"]["calls"] == 5
     assert blocks["CablePlant"]["calls"] >= r["derivative_evaluations"]
     assert all(b["s"] > 0 for b in blocks.values()) and r["drake_s"] > 0
+
+
+def test_against_refuses_a_folder_without_a_checkout(tmp_path):
+    with pytest.raises(ConfigError, match="--against: expected a checkout"):
+        against(tmp_path)
+    done = subprocess.run(
+        [sys.executable, "-m", "cdpr_drake", "bench", "--against", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2
+    assert done.stderr.strip().count("\n") == 0  # one line, no traceback
+    assert "--against" in done.stderr
+
+
+def test_against_times_both_checkouts_alternately(monkeypatch, tmp_path):
+    # Another "checkout": this one's Python under another folder's .venv.
+    venv = tmp_path / ".venv" / "bin"
+    venv.mkdir(parents=True)
+    (venv / "python").symlink_to(sys.executable)
+    (venv / "cdpr-drake").symlink_to(sys.executable)
+    calls = []
+
+    def measure(figure, value_before, value_now):
+        def fake(python, root):
+            calls.append((figure, root == tmp_path.resolve()))
+            return value_before if root == tmp_path.resolve() else value_now
+
+        return fake
+
+    monkeypatch.setattr(bench, "_e4_loop_in", measure("e4", 0.6, 0.4))
+    monkeypatch.setattr(bench, "_tracking_lap_in", measure("lap", 0.9, 0.6))
+    out = against(tmp_path, repeat=2)
+    assert out["e4_loop_vs_before"] == pytest.approx(1.5)
+    assert out["tracking_lap_vs_before"] == pytest.approx(1.5)
+    assert (
+        calls == [("e4", True), ("e4", False)] * 2 + [("lap", True), ("lap", False)] * 2
+    )
+    assert "met" in verdict("e4_loop_vs_before", out["e4_loop_vs_before"])
+    assert "NOT met" in verdict("tracking_lap_vs_before", out["tracking_lap_vs_before"])
+
+
+def test_e4_loop_script_measures_this_checkout():
+    # The script `against` runs in the other checkout's Python, here in this
+    # one's: it finds e4_loop in either layout and prints the loop's time.
+    t = bench._e4_loop_in(Path(sys.executable), Path(bench.__file__).parents[1])
+    assert 0.0 < t < 60.0

@@ -1,8 +1,9 @@
 """The controller's arithmetic in the compiled core (cable_core.c:
 servo_2half, cable_velocity, pose_step, matvec, tca, sensor_sample,
-box_outside) against the numpy reference each replaces, function by
-function on random inputs and block by block on a context, and the noise
-made ahead in blocks (systems/noise.py) against a fresh draw per sample.
+box_outside, features_2half, project_tag) against the numpy reference each
+replaces, function by function on random inputs and block by block on a
+context, and the noise made ahead in blocks (systems/noise.py) against a
+fresh draw per sample.
 
 Without the extension the comparisons skip, except under CI=true."""
 
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
+from cdpr_drake.model.camera import CameraConfig
 from cdpr_drake.model.control import (
     quaternion_product,
     rotation_from_theta_u,
@@ -22,12 +24,14 @@ from cdpr_drake.model.features import drake_twist, interaction_matrix_inverse
 from cdpr_drake.model.kinematics import jacobian
 from cdpr_drake.model.robot import load_robot
 from cdpr_drake.model.tca import tension_correction
+from cdpr_drake.systems.camera import GeometricCamera
 from cdpr_drake.systems.control import (
     Adjoint,
     CableJacobian,
     PoseEstimator,
     VisualServoLaw,
 )
+from cdpr_drake.systems.feature_extraction import FeatureExtraction
 from cdpr_drake.systems.noise import MAX_BLOCK, NoiseBlocks
 from cdpr_drake.systems.plant import PURE_PYTHON_ENV
 from cdpr_drake.systems.room import RoomMonitor
@@ -368,3 +372,58 @@ def test_closed_loop_with_the_compiled_controller_stays_on_the_reference(monkeyp
     assert outcome.status == outcome_py.status == "ok"
     assert np.linalg.norm(x[4:7] - x_py[4:7]) < 1e-5  # m
     assert np.abs(x[0:4] - x_py[0:4]).max() < 1e-5
+
+
+@needs_core
+def test_features_match_the_reference_state_vector():
+    config = CameraConfig()
+    extraction = FeatureExtraction(config)
+    assert extraction._core_features is not None
+    rng = _rng(9)
+    out = np.empty(25)
+    X_CdT = extraction.X_CdT
+    for _ in range(300):
+        # Poses of the tag in front of the camera, up to 80° from the goal's.
+        X_CT = RigidTransform(
+            RollPitchYaw(rng.normal(size=3) * 0.5).ToRotationMatrix()
+            @ X_CdT.rotation(),
+            X_CdT.translation() + rng.normal(size=3) * [0.1, 0.1, 0.05],
+        )
+        R = np.ascontiguousarray(X_CT.rotation().matrix())
+        assert core.features_2half(R, X_CT.translation(), extraction._X_CdT_packed, out)
+        np.testing.assert_allclose(
+            out, extraction._state_vector(X_CT, 1.0), rtol=1e-12, atol=1e-13
+        )
+    # Not a rotation (θu's divisor is zero): the reference's turn.
+    assert not core.features_2half(
+        np.full(9, np.nan), X_CdT.translation(), extraction._X_CdT_packed, out
+    )
+
+
+@needs_core
+def test_compiled_camera_sees_what_the_python_camera_sees(monkeypatch):
+    config = CameraConfig(pixel_noise_std_px=0.3, seed=2)
+    cameras = []
+    for pure in (False, True):
+        monkeypatch.setenv(PURE_PYTHON_ENV, "1" if pure else "0")
+        cameras.append(GeometricCamera(config))
+    assert cameras[0]._core_project is not None
+    assert cameras[1]._core_project is None
+    X_WP0 = RigidTransform([0.0, 0.0, 1.0])
+    rng = _rng(10)
+    seen = set()
+    for _ in range(300):
+        X_WP = RigidTransform(
+            RollPitchYaw(rng.normal(size=3) * 0.3), rng.normal(size=3) * [0.6, 0.6, 0.3]
+        )
+        X_WP = X_WP0 @ X_WP
+        frames = []
+        for camera in cameras:
+            context = camera.CreateDefaultContext()
+            camera.X_WP_input.FixValue(context, X_WP)
+            camera.ExecuteInitializationEvents(context)
+            frames.append(context.get_discrete_state(0).CopyToVector())
+        assert frames[0][8] == frames[1][8]
+        np.testing.assert_allclose(frames[0], frames[1], rtol=0, atol=1e-9)
+        seen.add(frames[0][8])
+    assert seen == {0.0, 1.0}
