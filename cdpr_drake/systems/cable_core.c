@@ -1,5 +1,6 @@
 /* cable_core: the per-derivative arithmetic of CablePlant and Winches in C
- * (speed).
+ * (speed), and the controller's, one call per block and control period (at
+ * the end of the file).
  *
  * The scalar Python in plant.py (CablePlant._dynamics) and winches.py is the
  * reference: every formula here is the same, in the same order of operations,
@@ -2036,8 +2037,9 @@ static PyModuleDef_Slot slots[] = {
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT,
     .m_name = "cdpr_drake.systems.cable_core",
-    .m_doc = "The compiled derivatives of CablePlant and Winches; "
-             "plant.py and winches.py hold the Python reference.",
+    .m_doc = "The compiled derivatives of CablePlant and Winches, and the "
+             "controller's arithmetic; plant.py, winches.py and cdpr_drake.model "
+             "hold the Python reference.",
     .m_size = 0,
     .m_methods = methods,
     .m_slots = slots,

@@ -86,8 +86,11 @@ class GeometricCamera(DiscreteLeafSystem):
 
     Equation: X_CT = (X_WP · X_PC)⁻¹ · X_WT, u = fx X/Z + cx, v = fy Y/Z + cy
     for each corner (X, Y, Z) in C, plus N(0, σ²) noise per coordinate drawn
-    from a generator seeded by (seed, k), so a run is reproducible. When the
-    tag is not visible the corners of the last visible frame are held.
+    from a generator seeded by (seed, k), so a run is reproducible (made a
+    few frames ahead, systems/noise.py). When the tag is not visible the
+    corners of the last visible frame are held. Without a lens and with the
+    compiled core built, the frame is its `project_tag` (the same pinhole,
+    rounded its own way).
 
     The camera as built (`lens`, a model.lens.CameraLens; None: the ideal
     pinhole above, operation for operation): its own intrinsics and

@@ -14,6 +14,12 @@ one instant read the state from before that instant, so at update k the
 PoseEstimator integrates the twist commanded at k − 1, i.e. the one that the
 winches applied over the last period, and its new state is the estimate of the
 pose at k.
+
+Arithmetic. With the compiled core built (systems/cable_core.c), the
+VisualServoLaw, Adjoint, CableJacobian and PoseEstimator make one call into
+it per update; the numpy of cdpr_drake.model (features, control, kinematics)
+stays the reference they fall back to (no core, CDPR_DRAKE_PURE_PYTHON=1, or
+an input the compiled form hands back as NaN) and agree with to rounding.
 """
 
 import dataclasses

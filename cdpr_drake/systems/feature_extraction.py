@@ -120,7 +120,8 @@ class FeatureExtraction(DiscreteLeafSystem):
     explains why a sampled chain needs it).
 
     Equations: X_CT = solvePnP(IPPE_SQUARE) of the four corners with the
-    known tag size; X_CdC = X_CdT · X_CT⁻¹; s as in cdpr_drake.model.features.
+    known tag size; X_CdC = X_CdT · X_CT⁻¹; s as in cdpr_drake.model.features
+    (the compiled core's `features_2half` when built, except for IBVS).
     When the tag is not found the last values are held and visible = 0.
     Before the first detection the outputs are those of X_CT = X_CdT (s = s*,
     so a servo law that ignores `visible` commands nothing).

@@ -30,7 +30,8 @@ class TensionCorrection(DiscreteLeafSystem):
 
     The correction is computed from the tensions at each update and held in
     discrete state (starting at zero), so the output has no direct
-    feedthrough from the sensors.
+    feedthrough from the sensors. With the compiled core, eq. 11 is its
+    `tca`, the same bits as model.tca.tension_correction.
     """
 
     def __init__(

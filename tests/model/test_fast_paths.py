@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation
 from cdpr_drake.model import control, features, kinematics, stability
 from cdpr_drake.model.camera import CameraConfig, project_tag_corners, tag_in_view
 from cdpr_drake.systems.camera import GeometricCamera
+from cdpr_drake.systems.plant import PURE_PYTHON_ENV
 from cdpr_drake.systems.stability import StabilityMonitor
 
 RNG = np.random.default_rng(6)
@@ -240,9 +241,12 @@ def test_rotation_from_theta_u_and_se3_exp_are_the_reference_bit_for_bit():
         np.testing.assert_array_equal(p, p_ref)
 
 
-def test_geometric_camera_is_tag_in_view_and_project_tag_corners():
-    """One projection in the camera's update, the same pixels and the same
-    visibility as the two public functions (the camera's old update)."""
+def test_geometric_camera_is_tag_in_view_and_project_tag_corners(monkeypatch):
+    """One projection in the camera's Python update, the same pixels and the
+    same visibility as the two public functions (the camera's old update).
+    The compiled core's frame is held to this one in
+    tests/systems/test_control_core.py."""
+    monkeypatch.setenv(PURE_PYTHON_ENV, "1")
     config = CameraConfig()
     camera = GeometricCamera(config)
     context = camera.CreateDefaultContext()

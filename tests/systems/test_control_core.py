@@ -53,6 +53,16 @@ needs_core = pytest.mark.skipif(
 ROBOTS = ["acrobot", "cogiro", "fully_constrained_cube"]
 
 
+def _both_paths(monkeypatch, make) -> list:
+    """[make() on the compiled path, make() on the numpy reference]: the
+    core is chosen when a block is made."""
+    made = []
+    for pure in ("0", "1"):
+        monkeypatch.setenv(PURE_PYTHON_ENV, pure)
+        made.append(make())
+    return made
+
+
 def _rng(seed=0):
     return np.random.default_rng(seed)
 
@@ -150,10 +160,7 @@ def test_cable_velocity_matches_the_jacobian(name):
 @needs_core
 def test_cable_jacobian_block_agrees_with_its_reference(monkeypatch):
     robot = load_robot("cogiro")
-    blocks = []
-    for pure in (False, True):
-        monkeypatch.setenv(PURE_PYTHON_ENV, "1" if pure else "0")
-        blocks.append(CableJacobian(robot))
+    blocks = _both_paths(monkeypatch, lambda: CableJacobian(robot))
     rng = _rng(4)
     X, V = _pose(rng), rng.normal(size=6)
     values = []
@@ -192,9 +199,7 @@ def test_pose_estimator_block_agrees_with_its_reference(monkeypatch):
     X0 = RigidTransform(RollPitchYaw(0.1, -0.2, 0.3), [0.2, -0.1, 1.0])
     V = np.array([0.1, -0.05, 0.2, 0.03, 0.02, -0.04])
     poses = []
-    for pure in (False, True):
-        monkeypatch.setenv(PURE_PYTHON_ENV, "1" if pure else "0")
-        estimator = PoseEstimator(0.04, X0)
+    for estimator in _both_paths(monkeypatch, lambda: PoseEstimator(0.04, X0)):
         context = estimator.CreateDefaultContext()
         estimator.V_P_P_input.FixValue(context, V)
         for _ in range(25):  # one second at 25 Hz
@@ -216,9 +221,7 @@ def test_matvec_and_the_adjoint_block(monkeypatch):
         core.matvec(A[:5], x, out)
     X_PC = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.05, -0.02])
     values = []
-    for pure in (False, True):
-        monkeypatch.setenv(PURE_PYTHON_ENV, "1" if pure else "0")
-        adjoint = Adjoint(X_PC)
+    for adjoint in _both_paths(monkeypatch, lambda: Adjoint(X_PC)):
         context = adjoint.CreateDefaultContext()
         adjoint.V_C_C_input.FixValue(context, x)
         values.append(adjoint.V_P_P_output.Eval(context))
@@ -242,9 +245,7 @@ def test_tca_is_the_reference_bit_for_bit():
 def test_tca_block_agrees_with_its_reference(monkeypatch):
     tau = np.array([3.0, 0.5, -2.0, 1.0, np.nan, 20.0, 0.2, 0.9])
     values = []
-    for pure in (False, True):
-        monkeypatch.setenv(PURE_PYTHON_ENV, "1" if pure else "0")
-        tca = TensionCorrection(0.04, 8, 1.0, 0.04)
+    for tca in _both_paths(monkeypatch, lambda: TensionCorrection(0.04, 8, 1.0, 0.04)):
         context = tca.CreateDefaultContext()
         tca.tension_measured_input.FixValue(context, tau)
         state = tca.EvalUniquePeriodicDiscreteUpdate(context)
@@ -258,9 +259,10 @@ def test_tca_block_agrees_with_its_reference(monkeypatch):
 def test_sensor_samples_are_the_reference_bit_for_bit(monkeypatch, ideal):
     tau = np.array([3.0, 0.5, -30.0, 1.0, np.nan, 80.0, 0.2, 74.99])
     samples = []
-    for pure in (False, True):
-        monkeypatch.setenv(PURE_PYTHON_ENV, "1" if pure else "0")
-        sensors = TensionSensors(8, 0.04, -25.0, 75.0, 0.24, 0.01, 3, ideal=ideal)
+    for sensors in _both_paths(
+        monkeypatch,
+        lambda: TensionSensors(8, 0.04, -25.0, 75.0, 0.24, 0.01, 3, ideal=ideal),
+    ):
         context = sensors.CreateDefaultContext()
         sensors.tension_true_input.FixValue(context, tau)
         row = []
@@ -323,10 +325,9 @@ def test_sensors_replay_their_noise_from_a_cloned_context():
 @needs_core
 def test_box_outside_is_the_numpy_test(monkeypatch):
     robot = load_robot("acrobot")
-    monitors = []
-    for pure in (False, True):
-        monkeypatch.setenv(PURE_PYTHON_ENV, "1" if pure else "0")
-        monitors.append(RoomMonitor(robot, 0.04, interference=False))
+    monitors = _both_paths(
+        monkeypatch, lambda: RoomMonitor(robot, 0.04, interference=False)
+    )
     assert monitors[0]._core_outside is not None
     assert monitors[1]._core_outside is None
     room = monitors[0].room
@@ -403,10 +404,7 @@ def test_features_match_the_reference_state_vector():
 @needs_core
 def test_compiled_camera_sees_what_the_python_camera_sees(monkeypatch):
     config = CameraConfig(pixel_noise_std_px=0.3, seed=2)
-    cameras = []
-    for pure in (False, True):
-        monkeypatch.setenv(PURE_PYTHON_ENV, "1" if pure else "0")
-        cameras.append(GeometricCamera(config))
+    cameras = _both_paths(monkeypatch, lambda: GeometricCamera(config))
     assert cameras[0]._core_project is not None
     assert cameras[1]._core_project is None
     X_WP0 = RigidTransform([0.0, 0.0, 1.0])
