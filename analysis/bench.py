@@ -412,8 +412,13 @@ def against(folder, repeat: int = 3) -> dict:
     times each, every measurement a fresh process: E4's loop (geometric,
     default logging; each checkout's e4_loop, the best of 3 warm runs)
     and a tracking lap with TCA (a two-lap run's wall_time_per_lap_s).
-    Returns per figure the times of both, and the ratio of the medians
-    (theirs over ours: above 1, this checkout is faster)."""
+    Returns per figure the times of both, the median of the pairs' ratios
+    (theirs over ours: above 1, this checkout is faster; the figure the
+    target reads) and the ratio of the best times. Pairs, because the two
+    runs of a pair follow each other within seconds and a shared machine's
+    speed moves in phases longer than that (seen here: 1.4x between phases),
+    so a pair's two runs meet the same phase, where a median or a best of
+    each side falls in whichever phase it happened to meet."""
     folder = Path(folder).resolve()
     sides = {
         "before": (other_checkout_python(folder), folder),
@@ -425,8 +430,12 @@ def against(folder, repeat: int = 3) -> dict:
         for _ in range(repeat):
             for who, (python, root) in sides.items():
                 times[who].append(measure(python, root))
-        before, now = (statistics.median(times[w]) for w in ("before", "now"))
-        out[name] = {**{f"{w}_s": t for w, t in times.items()}, "ratio": before / now}
+        pairs = [b / n for b, n in zip(times["before"], times["now"], strict=True)]
+        out[name] = {
+            **{f"{w}_s": t for w, t in times.items()},
+            "ratio": statistics.median(pairs),
+            "best_ratio": min(times["before"]) / min(times["now"]),
+        }
     out["e4_loop_vs_before"] = out["e4_loop"]["ratio"]
     out["tracking_lap_vs_before"] = out["tracking_lap"]["ratio"]
     return out
@@ -1511,10 +1520,11 @@ def run_benchmarks(
         ):
             a = ag[name]
             stream(
-                f"{label} against {ag['against']}, paired ({repeat} each, medians): "
-                f"{statistics.median(a['now_s']):.3f} s here, "
-                f"{statistics.median(a['before_s']):.3f} s there, "
-                f"{a['ratio']:.2f}x: " + verdict(f"{name}_vs_before", a["ratio"])
+                f"{label} against {ag['against']}, alternately ({repeat} each, "
+                f"best): {min(a['now_s']):.3f} s here, {min(a['before_s']):.3f} s "
+                f"there; median of the pairs' ratios {a['ratio']:.2f}x (of the best "
+                f"times {a['best_ratio']:.2f}x): "
+                + verdict(f"{name}_vs_before", a["ratio"])
             )
     else:
         stream(

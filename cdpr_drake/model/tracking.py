@@ -1,5 +1,6 @@
 """The tracking experiment's scenario, track and lap counter."""
 
+import bisect
 import dataclasses
 import math
 
@@ -234,6 +235,7 @@ class Track:
         seg = np.linalg.norm(np.diff(self._xy, axis=0), axis=1)
         self._s = np.concatenate([[0.0], np.cumsum(seg)])
         self.perimeter = float(self._s[-1])
+        self._s_list, self._xy_list = self._s.tolist(), self._xy.tolist()
         self.speed = float(config.speed_m_per_s)
         self.lap_period = self.perimeter / self.speed
         self._R_WT = RollPitchYaw(
@@ -250,11 +252,16 @@ class Track:
         return laps * self.lap_period
 
     def point(self, phase: float) -> np.ndarray:
-        """p_WT (3) at a track phase."""
-        s = (phase % 1.0) * self.perimeter
-        x = np.interp(s, self._s, self._xy[:, 0])
-        y = np.interp(s, self._s, self._xy[:, 1])
-        return np.array([x, y, self.config.height_m])
+        """p_WT (3) at a track phase: linear between the track's points
+        (np.interp's formula, on floats: the tag moves at every camera
+        frame, where two np.interp calls cost more than the rest)."""
+        s = (float(phase) % 1.0) * self.perimeter
+        knots, xy = self._s_list, self._xy_list
+        j = min(max(bisect.bisect_right(knots, s) - 1, 0), len(knots) - 2)
+        s0, s1 = knots[j], knots[j + 1]
+        (x0, y0), (x1, y1) = xy[j], xy[j + 1]
+        f = (s - s0) / (s1 - s0) if s1 > s0 else 0.0
+        return np.array([x0 + f * (x1 - x0), y0 + f * (y1 - y0), self.config.height_m])
 
     def X_WT(self, t: float) -> RigidTransform:
         """The tag's pose at time t."""

@@ -159,15 +159,18 @@ class _TrackingEnding(RunEnding):
         # Statistics of this sample.
         # Once a control period: scalar arithmetic where numpy's calls on
         # 3-vectors cost more than the numbers.
-        X_WP = h.plant.X_WP_output.Eval(pc)
-        X_hat = h.estimator.X_WP_hat_output.Eval(self._context(h.estimator, root))
-        e_pos = math.dist(X_hat.translation().tolist(), X_WP.translation().tolist())
-        # trace(R̂ᵀ R) is the sum of the entries of R̂ ∘ R.
-        c = (
-            float((X_hat.rotation().matrix() * X_WP.rotation().matrix()).sum() - 1.0)
-            / 2.0
-        )
-        e_ang = math.acos(min(1.0, max(-1.0, c)))
+        # The two poses from their states (the plant's, the estimator's state
+        # output ports) rather than as RigidTransforms: the angle between
+        # them from the quaternions, 2 acos |q̂ · q| (both unit up to
+        # rounding, normalised here).
+        ec = self._context(h.estimator, root)
+        q, p = x[0:4].tolist(), x[4:7].tolist()
+        q_hat = h.estimator.quat_WP_hat_output.Eval(ec).tolist()
+        p_hat = h.estimator.p_WP_hat_output.Eval(ec).tolist()
+        e_pos = math.dist(p_hat, p)
+        dot = sum(a * b for a, b in zip(q_hat, q, strict=True))
+        norms = math.sqrt(sum(a * a for a in q_hat) * sum(b * b for b in q))
+        e_ang = 2.0 * math.acos(min(1.0, abs(dot) / norms))
         s = h.feature_extraction.features_output.Eval(fc)
         e = s - self.s_star
         e_norm = math.sqrt(float(e @ e))

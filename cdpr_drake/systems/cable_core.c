@@ -1901,7 +1901,9 @@ PyDoc_STRVAR(project_tag_doc,
              "GeometricCamera without lens): X_CT = X_CP · X_WP⁻¹ · X_WT with\n"
              "M_WP the platform's pose as GetAsMatrix34().T (Rᵀ row-major,\n"
              "then p), X_CP and X_WT (12: R row-major, then p), the corners\n"
-             "p_TQ (4 x 3) and camera = (fx, fy, cx, cy, width, height). The\n"
+             "p_TQ (4 x 3) and camera = (fx, fy, cx, cy, width, height,\n"
+             "margin): a corner counts as in the image at least margin px\n"
+             "inside its border (0: GeometricCamera's test). The\n"
              "corners' pixels go into out (9: u0, v0, ..., u3, v3, 1, the\n"
              "camera's state); returns whether the tag faces the camera with\n"
              "every corner in front of it and in the image.");
@@ -1918,7 +1920,7 @@ core_project_tag(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     }
     Py_buffer v[6];
     static const char *names[6] = {"M_WP", "X_CP", "X_WT", "p_TQ", "camera", "out"};
-    static const Py_ssize_t sizes[6] = {12, 12, 12, 12, 6, 9};
+    static const Py_ssize_t sizes[6] = {12, 12, 12, 12, 7, 9};
     for (int k = 0; k < 6; k++) {
         if (get_vector(args[k], &v[k], sizes[k], k == 5, names[k]) != 0) {
             while (k-- > 0) {
@@ -1955,7 +1957,8 @@ core_project_tag(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     transform_point(Rcw, pcw, B + 9, pct);
     /* The printed face towards the camera: p_CT · z_T < 0. */
     int visible = pct[0] * Rct[2] + pct[1] * Rct[5] + pct[2] * Rct[8] < 0.0;
-    const double u_max = cam[4] - 0.5, v_max = cam[5] - 0.5;
+    const double lo = -0.5 + cam[6];
+    const double u_max = cam[4] - 0.5 - cam[6], v_max = cam[5] - 0.5 - cam[6];
     for (int k = 0; k < 4 && visible; k++) {
         double c[3];
         transform_point(Rct, pct, Q + 3 * k, c);
@@ -1965,7 +1968,7 @@ core_project_tag(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         }
         const double u = c[0] / c[2] * cam[0] + cam[2];
         const double w = c[1] / c[2] * cam[1] + cam[3];
-        if (!(-0.5 <= u && u <= u_max && -0.5 <= w && w <= v_max)) {
+        if (!(lo <= u && u <= u_max && lo <= w && w <= v_max)) {
             visible = 0;
             break;
         }

@@ -56,13 +56,7 @@ from cdpr_drake.model.lens import distort
 from cdpr_drake.model.tag import tag_corners_T, tag_mesh_path
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 from cdpr_drake.systems.noise import NoiseBlocks
-from cdpr_drake.systems.plant import compiled_core
-
-
-def _packed(X: RigidTransform) -> np.ndarray:
-    """X as the compiled core reads a constant pose: R row-major, then p."""
-    M = X.GetAsMatrix34()
-    return np.concatenate([M[:, 0:3].ravel(), M[:, 3]])
+from cdpr_drake.systems.plant import compiled_core, packed_pose
 
 
 class GeometricCamera(DiscreteLeafSystem):
@@ -130,10 +124,10 @@ class GeometricCamera(DiscreteLeafSystem):
         self._core_project = (
             getattr(compiled_core(), "project_tag", None) if lens is None else None
         )
-        self._X_CP = _packed(self._X_PC.inverse())
-        self._X_WT_packed = _packed(self._X_WT)
+        self._X_CP = packed_pose(self._X_PC.inverse())
+        self._X_WT_packed = packed_pose(self._X_WT)
         self._p_TQ_rows = np.ascontiguousarray(tag_corners_T(self._tag_size))
-        self._camera = np.array([*self._fc, self._width, self._height], dtype=float)
+        self._camera = np.array([*self._fc, self._width, self._height, 0.0])
         self._frame = np.empty(9)
         self.V_WP_W_input = None
         if lens is not None:

@@ -18,7 +18,7 @@ from cdpr_drake.model.features import (
 )
 from cdpr_drake.model.tag import tag_corners_T, tag_dictionary
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
-from cdpr_drake.systems.plant import compiled_core
+from cdpr_drake.systems.plant import compiled_core, packed_pose
 
 
 def make_detector() -> cv2.aruco.ArucoDetector:
@@ -158,8 +158,7 @@ class FeatureExtraction(DiscreteLeafSystem):
             if self.law == "ibvs"
             else getattr(compiled_core(), "features_2half", None)
         )
-        M = self._X_CdT.GetAsMatrix34()
-        self._X_CdT_packed = np.concatenate([M[:, 0:3].ravel(), M[:, 3]])
+        self._X_CdT_packed = packed_pose(self._X_CdT)
         self._state = np.empty(_X.stop)
         if source == "image":
             self._detector = make_detector()

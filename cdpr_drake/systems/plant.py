@@ -102,6 +102,13 @@ def compiled_core():
     return _cable_core
 
 
+def packed_pose(X: RigidTransform) -> np.ndarray:
+    """X as the compiled core reads a constant pose (12): R row-major, then
+    p. (A pose that changes every call goes as GetAsMatrix34().T, a view.)"""
+    M = X.GetAsMatrix34()
+    return np.concatenate([M[:, 0:3].ravel(), M[:, 3]])
+
+
 def pack_robot(robot: Robot, gravity_W=GRAVITY_W) -> np.ndarray:
     """The robot's constants as one float64 array, in the layout that
     _cable_core.plant reads: [m, mass, p_PScm (3), I_Scm_P (9, row-major),
@@ -696,5 +703,5 @@ def make_state(X_WP: RigidTransform, V_WP_W=None) -> np.ndarray:
 
 def pose_from_state(x) -> RigidTransform:
     q = np.asarray(x[0:4], dtype=float)
-    q = q / np.linalg.norm(q)
+    q = q / math.sqrt(float(q @ q))  # np.linalg.norm's sum, without its dispatch
     return RigidTransform(RotationMatrix(Quaternion(q)), np.asarray(x[4:7]))

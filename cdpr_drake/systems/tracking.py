@@ -10,6 +10,8 @@ from cdpr_drake.model.camera import CameraConfig
 from cdpr_drake.model.tag import tag_corners_T
 from cdpr_drake.model.tracking import Track
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
+from cdpr_drake.systems.noise import NoiseBlocks
+from cdpr_drake.systems.plant import compiled_core, packed_pose
 
 
 class MobileRobot(DiscreteLeafSystem):
@@ -83,6 +85,20 @@ class TwoTagCamera(DiscreteLeafSystem):
         self._fc = tuple(
             float(v) for v in (*self._K[:2, :2].diagonal(), *self._K[:2, 2])
         )
+        # Both tags' frames in compiled calls (camera.GeometricCamera's
+        # project_tag, with the fixed tag's margin), the noise made ahead.
+        self._core_project = getattr(compiled_core(), "project_tag", None)
+        self._X_CP = packed_pose(self._X_PC.inverse())
+        self._X_WT2_packed = None if X_WT2 is None else packed_pose(X_WT2)
+        self._p_TQ_rows = np.ascontiguousarray(tag_corners_T(self._tag_size))
+        self._cameras = [
+            np.array([*self._fc, *self._size, margin])
+            for margin in (0.0, self._margin2)
+        ]
+        self._noise = [
+            NoiseBlocks(lambda k, tag=tag: self._draw_noise(k, tag)) for tag in (0, 1)
+        ]
+        self._frame_buffer = np.empty(9)
         rt = AbstractValue.Make(RigidTransform())
         self.X_WP_input = self.DeclareAbstractInputPort("X_WP", rt)
         self.X_WT_input = self.DeclareAbstractInputPort("X_WT", rt.Clone())
@@ -139,11 +155,42 @@ class TwoTagCamera(DiscreteLeafSystem):
             uv = uv + rng.normal(0.0, self._sigma, (4, 2)).ravel()
         return uv
 
+    def _draw_noise(self, k: int, tag: int) -> np.ndarray:
+        rng = np.random.default_rng([self._seed, k, tag])
+        return rng.normal(0.0, self._sigma, (4, 2)).ravel()
+
+    def _frame_compiled(self, M_WP, X_WT_packed, k, tag):
+        """_frame by the compiled core: the same tests and pinhole."""
+        frame = self._frame_buffer
+        core = self._core_project
+        if not core(
+            M_WP, self._X_CP, X_WT_packed, self._p_TQ_rows, self._cameras[tag], frame
+        ):
+            return None
+        uv = frame[0:8].copy()
+        if self._sigma > 0:
+            uv += self._noise[tag](k)
+        return uv
+
     def _update(self, context, state):
         X_WP = self.X_WP_input.Eval(context)
         k = int(round(context.get_time() / self._period))
         x = state.get_mutable_discrete_state().get_mutable_vector(self._state)
         v = x.value().copy()
+        if self._core_project is not None:
+            M_WP = X_WP.GetAsMatrix34().T
+            X_WT = packed_pose(self.X_WT_input.Eval(context))
+            uv = self._frame_compiled(M_WP, X_WT, k, 0)
+            uv2 = None
+            if self._X_WT2_packed is not None:
+                uv2 = self._frame_compiled(M_WP, self._X_WT2_packed, k, 1)
+            for start, found in ((0, uv), (9, uv2)):
+                if found is None:
+                    v[start + 8] = 0.0  # the last corners are held
+                else:
+                    v[start : start + 8], v[start + 8] = found, 1.0
+            x.SetFromVector(v)
+            return
         uv = self._frame(self.X_CT(X_WP, self.X_WT_input.Eval(context)), 0.0, k, 0)
         if uv is None:
             v[8] = 0.0  # the last corners are held

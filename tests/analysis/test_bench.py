@@ -122,22 +122,29 @@ def test_against_times_both_checkouts_alternately(monkeypatch, tmp_path):
     (venv / "cdpr-drake").symlink_to(sys.executable)
     calls = []
 
-    def measure(figure, value_before, value_now):
+    def measure(figure, before, now):
+        # Times in turn: a slow phase (the first pair), then a fast one.
+        before, now = iter(before), iter(now)
+
         def fake(python, root):
             calls.append((figure, root == tmp_path.resolve()))
-            return value_before if root == tmp_path.resolve() else value_now
+            return next(before) if root == tmp_path.resolve() else next(now)
 
         return fake
 
-    monkeypatch.setattr(bench, "_e4_loop_in", measure("e4", 0.6, 0.4))
-    monkeypatch.setattr(bench, "_tracking_lap_in", measure("lap", 0.9, 0.6))
+    monkeypatch.setattr(bench, "_e4_loop_in", measure("e4", [0.6, 0.3], [0.4, 0.25]))
+    monkeypatch.setattr(bench, "_tracking_lap_in", measure("lap", [0.9] * 2, [0.6] * 2))
     out = against(tmp_path, repeat=2)
-    assert out["e4_loop_vs_before"] == pytest.approx(1.5)
+    # The pairs' ratios 1.5 and 1.2; the best times 0.3 against 0.25.
+    assert out["e4_loop"]["ratio"] == pytest.approx(1.35)
+    assert out["e4_loop"]["best_ratio"] == pytest.approx(1.2)
+    assert out["e4_loop_vs_before"] == pytest.approx(1.35)
     assert out["tracking_lap_vs_before"] == pytest.approx(1.5)
     assert (
         calls == [("e4", True), ("e4", False)] * 2 + [("lap", True), ("lap", False)] * 2
     )
-    assert "met" in verdict("e4_loop_vs_before", out["e4_loop_vs_before"])
+    assert verdict("e4_loop_vs_before", out["e4_loop_vs_before"]).startswith("NOT")
+    assert verdict("e4_loop_vs_before", 1.5).startswith("met")
     assert "NOT met" in verdict("tracking_lap_vs_before", out["tracking_lap_vs_before"])
 
 

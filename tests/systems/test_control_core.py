@@ -37,6 +37,7 @@ from cdpr_drake.systems.plant import PURE_PYTHON_ENV
 from cdpr_drake.systems.room import RoomMonitor
 from cdpr_drake.systems.sensors import TensionSensors
 from cdpr_drake.systems.tca import TensionCorrection
+from cdpr_drake.systems.tracking import TwoTagCamera
 
 try:
     from cdpr_drake.systems import cable_core as core
@@ -425,3 +426,33 @@ def test_compiled_camera_sees_what_the_python_camera_sees(monkeypatch):
         np.testing.assert_allclose(frames[0], frames[1], rtol=0, atol=1e-9)
         seen.add(frames[0][8])
     assert seen == {0.0, 1.0}
+
+
+@needs_core
+@pytest.mark.parametrize("margin", [0.0, 40.0])
+def test_compiled_two_tag_camera_sees_what_its_python_path_sees(monkeypatch, margin):
+    config = CameraConfig(pixel_noise_std_px=0.4, seed=5)
+    X_WT2 = config.X_WT_transform() @ RigidTransform([0.3, 0.0, 0.0])
+    cameras = _both_paths(monkeypatch, lambda: TwoTagCamera(config, X_WT2, margin))
+    assert cameras[0]._core_project is not None
+    assert cameras[1]._core_project is None
+    rng = _rng(12)
+    seen = set()
+    for i in range(200):
+        X_WP = RigidTransform(
+            RollPitchYaw(rng.normal(size=3) * 0.3),
+            rng.normal(size=3) * [0.6, 0.6, 0.3] + [0.0, 0.0, 1.0],
+        )
+        X_WT = config.X_WT_transform() @ RigidTransform(rng.normal(size=3) * 0.2)
+        frames = []
+        for camera in cameras:
+            context = camera.CreateDefaultContext()
+            context.SetTime(0.04 * i)
+            camera.X_WP_input.FixValue(context, X_WP)
+            camera.X_WT_input.FixValue(context, X_WT)
+            camera.ExecuteInitializationEvents(context)
+            frames.append(context.get_discrete_state(0).CopyToVector())
+        assert frames[0][8] == frames[1][8] and frames[0][17] == frames[1][17], i
+        np.testing.assert_allclose(frames[0], frames[1], rtol=0, atol=1e-9)
+        seen.add((frames[0][8], frames[0][17]))
+    assert {s[0] for s in seen} == {0.0, 1.0} and {s[1] for s in seen} == {0.0, 1.0}
