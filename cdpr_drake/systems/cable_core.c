@@ -1241,6 +1241,38 @@ core_room(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
  * their own way). Where the reference raises or warns (a singular L_s, a
  * zero depth), these return NaN and the caller runs the reference. */
 
+/* A buffer argument of the functions below: its number of items (-1: any),
+ * whether it is written, its name for the error message. */
+typedef struct {
+    Py_ssize_t n;
+    int writable;
+    const char *name;
+} vector_spec;
+
+static void
+release_vectors(Py_buffer *views, int count)
+{
+    while (count-- > 0) {
+        PyBuffer_Release(&views[count]);
+    }
+}
+
+/* views[k] from objs[k] by get_vector with spec[k], for k < count; on a
+ * failure the ones already got are released and -1 returned. */
+static int
+get_vectors(PyObject *const *objs, const vector_spec *spec, int count,
+            Py_buffer *views)
+{
+    for (int k = 0; k < count; k++) {
+        if (get_vector(objs[k], &views[k], spec[k].n, spec[k].writable,
+                       spec[k].name) != 0) {
+            release_vectors(views, k);
+            return -1;
+        }
+    }
+    return 0;
+}
+
 /* features.theta_u_from_rows on a row-major 3x3; 0 when it needs the
  * reference's handling of a non-rotation (a zero divisor). */
 static int
@@ -1325,27 +1357,15 @@ core_servo_2half(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     if (PyErr_Occurred()) {
         return NULL;
     }
-    Py_buffer vs, vd, vt, vo;
-    if (get_vector(args[0], &vs, 6, 0, "s") != 0) {
+    PyObject *const objs[4] = {args[0], args[1], args[3], args[4]};
+    static const vector_spec spec[4] = {
+        {6, 0, "s"}, {6, 0, "s_star"}, {3, 0, "tu"}, {6, 1, "out"}};
+    Py_buffer v[4];
+    if (get_vectors(objs, spec, 4, v) != 0) {
         return NULL;
     }
-    if (get_vector(args[1], &vd, 6, 0, "s_star") != 0) {
-        PyBuffer_Release(&vs);
-        return NULL;
-    }
-    if (get_vector(args[3], &vt, 3, 0, "tu") != 0) {
-        PyBuffer_Release(&vd);
-        PyBuffer_Release(&vs);
-        return NULL;
-    }
-    if (get_vector(args[4], &vo, 6, 1, "out") != 0) {
-        PyBuffer_Release(&vt);
-        PyBuffer_Release(&vd);
-        PyBuffer_Release(&vs);
-        return NULL;
-    }
-    const double *s = vs.buf, *s_star = vd.buf, *t = vt.buf;
-    double *out = vo.buf;
+    const double *s = v[0].buf, *s_star = v[1].buf, *t = v[2].buf;
+    double *out = v[3].buf;
     double e[6], e2 = 0.0;
     for (int i = 0; i < 6; i++) {
         e[i] = s[i] - s_star[i];
@@ -1432,10 +1452,7 @@ core_servo_2half(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
             out[i] = NAN;
         }
     }
-    PyBuffer_Release(&vo);
-    PyBuffer_Release(&vt);
-    PyBuffer_Release(&vd);
-    PyBuffer_Release(&vs);
+    release_vectors(v, 4);
     return PyFloat_FromDouble(sqrt(e2));
 }
 
@@ -1455,38 +1472,25 @@ core_cable_velocity(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
                         "cable_velocity(p_WA, p_PB, M, V, out): 5 arguments");
         return NULL;
     }
-    Py_buffer va, vb, vm, vv, vo;
-    if (get_vector(args[0], &va, -1, 0, "p_WA") != 0) {
+    Py_buffer v[5];
+    static const vector_spec first = {-1, 0, "p_WA"};
+    if (get_vectors(args, &first, 1, v) != 0) {
         return NULL;
     }
-    const Py_ssize_t m = va.len / 24;
-    if (va.len != 24 * m || get_vector(args[1], &vb, 3 * m, 0, "p_PB") != 0) {
-        if (!PyErr_Occurred()) {
-            PyErr_SetString(PyExc_ValueError, "p_WA: expected m x 3 numbers");
-        }
-        PyBuffer_Release(&va);
+    const Py_ssize_t m = v[0].len / 24;
+    if (v[0].len != 24 * m) {
+        PyErr_SetString(PyExc_ValueError, "p_WA: expected m x 3 numbers");
+        release_vectors(v, 1);
         return NULL;
     }
-    if (get_vector(args[2], &vm, 12, 0, "M") != 0) {
-        PyBuffer_Release(&vb);
-        PyBuffer_Release(&va);
+    const vector_spec rest[4] = {
+        {3 * m, 0, "p_PB"}, {12, 0, "M"}, {6, 0, "V"}, {m, 1, "out"}};
+    if (get_vectors(args + 1, rest, 4, v + 1) != 0) {
+        release_vectors(v, 1);
         return NULL;
     }
-    if (get_vector(args[3], &vv, 6, 0, "V") != 0) {
-        PyBuffer_Release(&vm);
-        PyBuffer_Release(&vb);
-        PyBuffer_Release(&va);
-        return NULL;
-    }
-    if (get_vector(args[4], &vo, m, 1, "out") != 0) {
-        PyBuffer_Release(&vv);
-        PyBuffer_Release(&vm);
-        PyBuffer_Release(&vb);
-        PyBuffer_Release(&va);
-        return NULL;
-    }
-    const double *A = va.buf, *B = vb.buf, *M = vm.buf, *V = vv.buf;
-    double *out = vo.buf;
+    const double *A = v[0].buf, *B = v[1].buf, *M = v[2].buf, *V = v[3].buf;
+    double *out = v[4].buf;
     for (Py_ssize_t i = 0; i < m; i++) {
         const double *Ai = A + 3 * i, *Bi = B + 3 * i;
         double q[3];
@@ -1504,11 +1508,7 @@ core_cable_velocity(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
                  (Bi[0] * u[1] - Bi[1] * u[0]) * V[2] + u[0] * V[3] + u[1] * V[4] +
                  u[2] * V[5];
     }
-    PyBuffer_Release(&vo);
-    PyBuffer_Release(&vv);
-    PyBuffer_Release(&vm);
-    PyBuffer_Release(&vb);
-    PyBuffer_Release(&va);
+    release_vectors(v, 5);
     Py_RETURN_NONE;
 }
 
@@ -1531,27 +1531,15 @@ core_pose_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     if (PyErr_Occurred()) {
         return NULL;
     }
-    Py_buffer vq, vp, vv, vo;
-    if (get_vector(args[0], &vq, 4, 0, "q") != 0) {
+    PyObject *const objs[4] = {args[0], args[1], args[2], args[4]};
+    static const vector_spec spec[4] = {
+        {4, 0, "q"}, {3, 0, "p"}, {6, 0, "V"}, {7, 1, "out"}};
+    Py_buffer v[4];
+    if (get_vectors(objs, spec, 4, v) != 0) {
         return NULL;
     }
-    if (get_vector(args[1], &vp, 3, 0, "p") != 0) {
-        PyBuffer_Release(&vq);
-        return NULL;
-    }
-    if (get_vector(args[2], &vv, 6, 0, "V") != 0) {
-        PyBuffer_Release(&vp);
-        PyBuffer_Release(&vq);
-        return NULL;
-    }
-    if (get_vector(args[4], &vo, 7, 1, "out") != 0) {
-        PyBuffer_Release(&vv);
-        PyBuffer_Release(&vp);
-        PyBuffer_Release(&vq);
-        return NULL;
-    }
-    const double *q = vq.buf, *p = vp.buf, *V = vv.buf;
-    double *out = vo.buf;
+    const double *q = v[0].buf, *p = v[1].buf, *V = v[2].buf;
+    double *out = v[3].buf;
     const double wx = V[0] * T, wy = V[1] * T, wz = V[2] * T;
     const double rx = V[3] * T, ry = V[4] * T, rz = V[5] * T;
     const double th2 = wx * wx + wy * wy + wz * wz;
@@ -1593,10 +1581,7 @@ core_pose_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         out[4 + i] = p[i] + (R[3 * i] * dp[0] + R[3 * i + 1] * dp[1] +
                              R[3 * i + 2] * dp[2]);
     }
-    PyBuffer_Release(&vo);
-    PyBuffer_Release(&vv);
-    PyBuffer_Release(&vp);
-    PyBuffer_Release(&vq);
+    release_vectors(v, 4);
     Py_RETURN_NONE;
 }
 
@@ -1613,23 +1598,20 @@ core_matvec(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "matvec(A, x, out): 3 arguments");
         return NULL;
     }
-    Py_buffer va, vx, vo;
-    if (get_vector(args[1], &vx, -1, 0, "x") != 0) {
+    /* x and out first: their sizes give A's. */
+    static const vector_spec spec[2] = {{-1, 0, "x"}, {-1, 1, "out"}};
+    Py_buffer v[3];
+    if (get_vectors(args + 1, spec, 2, v) != 0) {
         return NULL;
     }
-    const Py_ssize_t k = vx.len / 8;
-    if (get_vector(args[2], &vo, -1, 1, "out") != 0) {
-        PyBuffer_Release(&vx);
+    const Py_ssize_t k = v[0].len / 8, n = v[1].len / 8;
+    const vector_spec spec_A = {n * k, 0, "A"};
+    if (get_vectors(args, &spec_A, 1, v + 2) != 0) {
+        release_vectors(v, 2);
         return NULL;
     }
-    const Py_ssize_t n = vo.len / 8;
-    if (get_vector(args[0], &va, n * k, 0, "A") != 0) {
-        PyBuffer_Release(&vo);
-        PyBuffer_Release(&vx);
-        return NULL;
-    }
-    const double *A = va.buf, *x = vx.buf;
-    double *out = vo.buf;
+    const double *A = v[2].buf, *x = v[0].buf;
+    double *out = v[1].buf;
     for (Py_ssize_t i = 0; i < n; i++) {
         double sum = 0.0;
         for (Py_ssize_t j = 0; j < k; j++) {
@@ -1637,9 +1619,7 @@ core_matvec(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         }
         out[i] = sum;
     }
-    PyBuffer_Release(&va);
-    PyBuffer_Release(&vo);
-    PyBuffer_Release(&vx);
+    release_vectors(v, 3);
     Py_RETURN_NONE;
 }
 
@@ -1663,23 +1643,24 @@ core_tca(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     if (PyErr_Occurred()) {
         return NULL;
     }
-    Py_buffer vt, vo;
-    if (get_vector(args[0], &vt, -1, 0, "tension") != 0) {
+    Py_buffer v[2];
+    static const vector_spec spec_tau = {-1, 0, "tension"};
+    if (get_vectors(args, &spec_tau, 1, v) != 0) {
         return NULL;
     }
-    const Py_ssize_t m = vt.len / 8;
-    if (get_vector(args[3], &vo, m, 1, "out") != 0) {
-        PyBuffer_Release(&vt);
+    const Py_ssize_t m = v[0].len / 8;
+    const vector_spec spec_out = {m, 1, "out"};
+    if (get_vectors(args + 3, &spec_out, 1, v + 1) != 0) {
+        release_vectors(v, 1);
         return NULL;
     }
-    const double *tau = vt.buf;
-    double *out = vo.buf;
+    const double *tau = v[0].buf;
+    double *out = v[1].buf;
     for (Py_ssize_t i = 0; i < m; i++) {
         const double deficit = tau_t - tau[i];
         out[i] = (isfinite(tau[i]) && deficit > 0.0) ? -k_c * deficit : 0.0;
     }
-    PyBuffer_Release(&vo);
-    PyBuffer_Release(&vt);
+    release_vectors(v, 2);
     Py_RETURN_NONE;
 }
 
@@ -1704,27 +1685,15 @@ core_box_outside(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     if (PyErr_Occurred()) {
         return NULL;
     }
-    Py_buffer vm, vc, vlo, vhi;
-    if (get_vector(args[0], &vm, 12, 0, "M") != 0) {
+    PyObject *const objs[4] = {args[0], args[1], args[3], args[4]};
+    static const vector_spec spec[4] = {
+        {12, 0, "M"}, {-1, 0, "corners_P"}, {2, 0, "frame_min"}, {3, 0, "frame_max"}};
+    Py_buffer v[4];
+    if (get_vectors(objs, spec, 4, v) != 0) {
         return NULL;
     }
-    if (get_vector(args[1], &vc, -1, 0, "corners_P") != 0) {
-        PyBuffer_Release(&vm);
-        return NULL;
-    }
-    if (get_vector(args[3], &vlo, 2, 0, "frame_min") != 0) {
-        PyBuffer_Release(&vc);
-        PyBuffer_Release(&vm);
-        return NULL;
-    }
-    if (get_vector(args[4], &vhi, 3, 0, "frame_max") != 0) {
-        PyBuffer_Release(&vlo);
-        PyBuffer_Release(&vc);
-        PyBuffer_Release(&vm);
-        return NULL;
-    }
-    const double *M = vm.buf, *C = vc.buf, *lo = vlo.buf, *hi = vhi.buf;
-    const Py_ssize_t n = vc.len / 24;
+    const double *M = v[0].buf, *C = v[1].buf, *lo = v[2].buf, *hi = v[3].buf;
+    const Py_ssize_t n = v[1].len / 24;
     int out = 0;
     for (Py_ssize_t k = 0; k < n && !out; k++) {
         double w[3];
@@ -1735,10 +1704,7 @@ core_box_outside(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         out = w[2] < floor_z || w[0] < lo[0] || w[1] < lo[1] || w[0] > hi[0] ||
               w[1] > hi[1] || w[2] > hi[2];
     }
-    PyBuffer_Release(&vhi);
-    PyBuffer_Release(&vlo);
-    PyBuffer_Release(&vc);
-    PyBuffer_Release(&vm);
+    release_vectors(v, 4);
     return PyBool_FromLong(out);
 }
 
@@ -1763,45 +1729,32 @@ core_sensor_sample(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     if (PyErr_Occurred()) {
         return NULL;
     }
-    Py_buffer vt, vb, vn, vo;
-    if (get_vector(args[0], &vt, -1, 0, "tension") != 0) {
+    /* tension first (its size is m), then out, bias and the noise if any */
+    Py_buffer v[4];
+    static const vector_spec spec_tau = {-1, 0, "tension"};
+    if (get_vectors(args, &spec_tau, 1, v) != 0) {
         return NULL;
     }
-    const Py_ssize_t m = vt.len / 8;
-    if (get_vector(args[1], &vb, m, 0, "bias") != 0) {
-        PyBuffer_Release(&vt);
+    const Py_ssize_t m = v[0].len / 8;
+    const int count = args[2] != Py_None ? 4 : 3;
+    PyObject *const objs[3] = {args[5], args[1], args[2]};
+    const vector_spec spec[3] = {{m, 1, "out"}, {m, 0, "bias"}, {m, 0, "noise"}};
+    if (get_vectors(objs, spec, count - 1, v + 1) != 0) {
+        release_vectors(v, 1);
         return NULL;
     }
-    const int with_noise = args[2] != Py_None;
-    if (with_noise && get_vector(args[2], &vn, m, 0, "noise") != 0) {
-        PyBuffer_Release(&vb);
-        PyBuffer_Release(&vt);
-        return NULL;
-    }
-    if (get_vector(args[5], &vo, m, 1, "out") != 0) {
-        if (with_noise) {
-            PyBuffer_Release(&vn);
-        }
-        PyBuffer_Release(&vb);
-        PyBuffer_Release(&vt);
-        return NULL;
-    }
-    const double *t = vt.buf, *b = vb.buf, *n = with_noise ? vn.buf : NULL;
-    double *out = vo.buf;
+    const double *t = v[0].buf, *b = v[2].buf;
+    const double *n = count == 4 ? v[3].buf : NULL;
+    double *out = v[1].buf;
     for (Py_ssize_t i = 0; i < m; i++) {
-        double v = t[i] + b[i];
+        double x = t[i] + b[i];
         if (n != NULL) {
-            v += n[i];
+            x += n[i];
         }
-        v = v < lo ? lo : v; /* NaN compares false: kept */
-        out[i] = v > hi ? hi : v;
+        x = x < lo ? lo : x; /* NaN compares false: kept */
+        out[i] = x > hi ? hi : x;
     }
-    PyBuffer_Release(&vo);
-    if (with_noise) {
-        PyBuffer_Release(&vn);
-    }
-    PyBuffer_Release(&vb);
-    PyBuffer_Release(&vt);
+    release_vectors(v, count);
     Py_RETURN_NONE;
 }
 
@@ -1833,27 +1786,14 @@ core_features_2half(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
                         "features_2half(R_CT, p_CT, X_CdT, out): 4 arguments");
         return NULL;
     }
-    Py_buffer vr, vp, vd, vo;
-    if (get_vector(args[0], &vr, 9, 0, "R_CT") != 0) {
+    static const vector_spec spec[4] = {
+        {9, 0, "R_CT"}, {3, 0, "p_CT"}, {12, 0, "X_CdT"}, {25, 1, "out"}};
+    Py_buffer v[4];
+    if (get_vectors(args, spec, 4, v) != 0) {
         return NULL;
     }
-    if (get_vector(args[1], &vp, 3, 0, "p_CT") != 0) {
-        PyBuffer_Release(&vr);
-        return NULL;
-    }
-    if (get_vector(args[2], &vd, 12, 0, "X_CdT") != 0) {
-        PyBuffer_Release(&vp);
-        PyBuffer_Release(&vr);
-        return NULL;
-    }
-    if (get_vector(args[3], &vo, 25, 1, "out") != 0) {
-        PyBuffer_Release(&vd);
-        PyBuffer_Release(&vp);
-        PyBuffer_Release(&vr);
-        return NULL;
-    }
-    const double *R = vr.buf, *p = vp.buf, *D = vd.buf;
-    double *out = vo.buf;
+    const double *R = v[0].buf, *p = v[1].buf, *D = v[2].buf;
+    double *out = v[3].buf;
     /* X_CdC = X_CdT · X_CT⁻¹: R_CdC = R_CdT R_CTᵀ, p_CdC = p_CdT − R_CdC p_CT */
     double Rc[9];
     for (int i = 0; i < 3; i++) {
@@ -1888,10 +1828,7 @@ core_features_2half(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
             out[16 + 4 * i] = p[i];
         }
     }
-    PyBuffer_Release(&vo);
-    PyBuffer_Release(&vd);
-    PyBuffer_Release(&vp);
-    PyBuffer_Release(&vr);
+    release_vectors(v, 4);
     return PyBool_FromLong(ok);
 }
 
@@ -1918,16 +1855,12 @@ core_project_tag(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
                         "6 arguments");
         return NULL;
     }
+    static const vector_spec spec[6] = {{12, 0, "M_WP"}, {12, 0, "X_CP"},
+                                        {12, 0, "X_WT"}, {12, 0, "p_TQ"},
+                                        {7, 0, "camera"}, {9, 1, "out"}};
     Py_buffer v[6];
-    static const char *names[6] = {"M_WP", "X_CP", "X_WT", "p_TQ", "camera", "out"};
-    static const Py_ssize_t sizes[6] = {12, 12, 12, 12, 7, 9};
-    for (int k = 0; k < 6; k++) {
-        if (get_vector(args[k], &v[k], sizes[k], k == 5, names[k]) != 0) {
-            while (k-- > 0) {
-                PyBuffer_Release(&v[k]);
-            }
-            return NULL;
-        }
+    if (get_vectors(args, spec, 6, v) != 0) {
+        return NULL;
     }
     const double *M = v[0].buf, *A = v[1].buf, *B = v[2].buf, *Q = v[3].buf,
                  *cam = v[4].buf;
@@ -1976,9 +1909,7 @@ core_project_tag(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         out[2 * k + 1] = w;
     }
     out[8] = 1.0;
-    for (int k = 5; k >= 0; k--) {
-        PyBuffer_Release(&v[k]);
-    }
+    release_vectors(v, 6);
     return PyBool_FromLong(visible);
 }
 
