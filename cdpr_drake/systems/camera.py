@@ -56,7 +56,7 @@ from cdpr_drake.model.lens import distort
 from cdpr_drake.model.tag import tag_corners_T, tag_mesh_path
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 from cdpr_drake.systems.noise import NoiseBlocks
-from cdpr_drake.systems.plant import compiled_core, packed_pose
+from cdpr_drake.systems.plant import core_function, packed_pose
 
 
 class GeometricCamera(DiscreteLeafSystem):
@@ -121,9 +121,7 @@ class GeometricCamera(DiscreteLeafSystem):
         )
         self._lens = lens
         # The ideal pinhole's frame in one compiled call (a lens: Python).
-        self._core_project = (
-            getattr(compiled_core(), "project_tag", None) if lens is None else None
-        )
+        self._core_project = core_function("project_tag") if lens is None else None
         self._X_CP = packed_pose(self._X_PC.inverse())
         self._X_WT_packed = packed_pose(self._X_WT)
         self._p_TQ_rows = np.ascontiguousarray(tag_corners_T(self._tag_size))

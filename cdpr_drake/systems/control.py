@@ -56,13 +56,7 @@ from cdpr_drake.model.features import (
 from cdpr_drake.model.kinematics import jacobian
 from cdpr_drake.model.robot import Robot
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
-from cdpr_drake.systems.plant import compiled_core
-
-
-def _core_function(name: str):
-    """The compiled core's `name` (the controller's arithmetic in one call,
-    see cable_core.c), or None: no core, or a build from before it."""
-    return getattr(compiled_core(), name, None)
+from cdpr_drake.systems.plant import core_function
 
 
 class VisualServoLaw(DiscreteLeafSystem):
@@ -117,7 +111,7 @@ class VisualServoLaw(DiscreteLeafSystem):
             adaptive.validate()
             adaptive = dataclasses.replace(adaptive)  # a copy: no later edits
         self._adaptive = adaptive
-        self._core_servo = _core_function("servo_2half")
+        self._core_servo = core_function("servo_2half")
         self._twist = np.empty(6)
 
         self.features_input = self.DeclareVectorInputPort("features", 6)
@@ -398,7 +392,7 @@ class Adjoint(DiscreteLeafSystem):
         self._A_d = np.ascontiguousarray(
             TWIST_SWAP @ adjoint_matrix(self._X_PC) @ TWIST_SWAP
         )
-        self._core_matvec = _core_function("matvec")
+        self._core_matvec = core_function("matvec")
         self._V_P_P = np.empty(6)
         self.V_C_C_input = self.DeclareVectorInputPort("V_C_C", 6)
         # Recompute only when the (held) input changes, not at every
@@ -445,7 +439,7 @@ class CableJacobian(DiscreteLeafSystem):
             raise ConfigError(f"robot: expected a Robot, got {type(robot).__name__}")
         self._robot = robot
         m = robot.num_cables
-        self._core_velocity = _core_function("cable_velocity")
+        self._core_velocity = core_function("cable_velocity")
         self._p_WA = np.ascontiguousarray(robot.p_WA, dtype=float)
         self._p_PB = np.ascontiguousarray(robot.p_PB, dtype=float)
         self._l_dot = np.empty(m)
@@ -518,7 +512,7 @@ class PoseEstimator(DiscreteLeafSystem):
         q0 = X_WP0.rotation().ToQuaternion().wxyz()
         self._quat_index = self.DeclareDiscreteState(q0)
         self._p_index = self.DeclareDiscreteState(X_WP0.translation())
-        self._core_step = _core_function("pose_step")
+        self._core_step = core_function("pose_step")
         self._qp = np.empty(7)
 
         self.V_P_P_input = self.DeclareVectorInputPort("V_P_P", 6)

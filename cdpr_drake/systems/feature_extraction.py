@@ -18,7 +18,7 @@ from cdpr_drake.model.features import (
 )
 from cdpr_drake.model.tag import tag_corners_T, tag_dictionary
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
-from cdpr_drake.systems.plant import compiled_core, packed_pose
+from cdpr_drake.systems.plant import core_function, packed_pose
 
 
 def make_detector() -> cv2.aruco.ArucoDetector:
@@ -154,9 +154,7 @@ class FeatureExtraction(DiscreteLeafSystem):
         # The 2½D features in one compiled call (not for IBVS, whose corner
         # features need the pose itself).
         self._core_features = (
-            None
-            if self.law == "ibvs"
-            else getattr(compiled_core(), "features_2half", None)
+            None if self.law == "ibvs" else core_function("features_2half")
         )
         self._X_CdT_packed = packed_pose(self._X_CdT)
         self._state = np.empty(_X.stop)

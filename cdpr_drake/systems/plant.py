@@ -102,6 +102,13 @@ def compiled_core():
     return _cable_core
 
 
+def core_function(name: str):
+    """The compiled core's function `name`, or None: no core (see
+    compiled_core), or a build from before that function, so that the
+    caller runs its Python reference."""
+    return getattr(compiled_core(), name, None)
+
+
 def packed_pose(X: RigidTransform) -> np.ndarray:
     """X as the compiled core reads a constant pose (12): R row-major, then
     p. (A pose that changes every call goes as GetAsMatrix34().T, a view.)"""

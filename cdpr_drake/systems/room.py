@@ -26,7 +26,7 @@ from cdpr_drake.model.room import (
     pairs,
 )
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
-from cdpr_drake.systems.plant import compiled_core
+from cdpr_drake.systems.plant import compiled_core, core_function, packed_pose
 
 
 class RoomCollision(RuntimeError):
@@ -84,7 +84,7 @@ class RoomMonitor(DiscreteLeafSystem):
         core = compiled_core()
         # A build of the core from before its room function: numpy.
         self._core = core if hasattr(core, "room") else None
-        self._core_outside = getattr(core, "box_outside", None)
+        self._core_outside = core_function("box_outside")
         self._frame_min = np.ascontiguousarray(self.room.frame_min_W, dtype=float)
         self._frame_max = np.ascontiguousarray(self.room.frame_max_W, dtype=float)
         self.names = [
@@ -235,12 +235,11 @@ def _dot(u, v):
 def _clearances_compiled(robot: Robot, X_WP: RigidTransform, index, core):
     (k_c, i_c, j_c), (k_p, i_p), n = index[:3]
     cables, boxes = index[3]
-    M = X_WP.GetAsMatrix34()
     values = np.empty(n)
     core.room(
         np.ascontiguousarray(robot.p_WF, dtype=float),
         np.ascontiguousarray(robot.p_PB, dtype=float),
-        np.concatenate([M[:, 0:3].ravel(), M[:, 3]]),
+        packed_pose(X_WP),
         cables,
         boxes,
         0.5 * np.asarray(robot.platform_size, dtype=float),

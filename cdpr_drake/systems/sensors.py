@@ -22,7 +22,7 @@ from cdpr_drake.common.errors import (
 from cdpr_drake.model.robot import SENSOR_LOCATIONS, Robot
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 from cdpr_drake.systems.noise import NoiseBlocks
-from cdpr_drake.systems.plant import compiled_core
+from cdpr_drake.systems.plant import core_function
 
 # spawn_key prefixes of the two random streams derived from the seed.
 _BIAS_STREAM = 0
@@ -98,7 +98,7 @@ class TensionSensors(DiscreteLeafSystem):
         self._ideal = bool(ideal)
         self._repeatability_N = 0.0 if ideal else repeatability_N
         self._noise = NoiseBlocks(self._draw_noise)
-        self._core_sample = getattr(compiled_core(), "sensor_sample", None)
+        self._core_sample = core_function("sensor_sample")
         self._tau = np.empty(m)
         if ideal:
             self._bias = np.zeros(m)
@@ -172,16 +172,14 @@ class TensionSensors(DiscreteLeafSystem):
                 self._max_N,
                 tau,
             )
-            discrete_state.set_value(self._measured_index, tau)
-            discrete_state.get_mutable_vector(self._count_index).SetAtIndex(0, k + 1.0)
-            return
-        tau = self.tension_true_input.Eval(context) + self._bias
-        if noise is not None:
-            tau += noise
-        # np.clip's Python wrapper costs more than the two ufuncs it runs;
-        # these give the same values (NaN passes through both).
-        np.maximum(tau, self._min_N, out=tau)
-        np.minimum(tau, self._max_N, out=tau)
+        else:
+            tau = self.tension_true_input.Eval(context) + self._bias
+            if noise is not None:
+                tau += noise
+            # np.clip's Python wrapper costs more than the two ufuncs it runs;
+            # these give the same values (NaN passes through both).
+            np.maximum(tau, self._min_N, out=tau)
+            np.minimum(tau, self._max_N, out=tau)
         discrete_state.set_value(self._measured_index, tau)
         # SetAtIndex: set_value from a list costs much more.
         discrete_state.get_mutable_vector(self._count_index).SetAtIndex(0, k + 1.0)

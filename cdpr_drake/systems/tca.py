@@ -10,7 +10,7 @@ from cdpr_drake.common.errors import (
 )
 from cdpr_drake.model.tca import tension_correction
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
-from cdpr_drake.systems.plant import compiled_core
+from cdpr_drake.systems.plant import core_function
 
 
 class TensionCorrection(DiscreteLeafSystem):
@@ -52,7 +52,7 @@ class TensionCorrection(DiscreteLeafSystem):
         self._period = period
         self._enabled = bool(enabled)
 
-        self._core_tca = getattr(compiled_core(), "tca", None)
+        self._core_tca = core_function("tca")
         self._delta_l_dot = np.empty(m)
         self.tension_measured_input = self.DeclareVectorInputPort("tension_measured", m)
         self._correction_index = self.DeclareDiscreteState(m)

@@ -11,7 +11,7 @@ from cdpr_drake.model.tag import tag_corners_T
 from cdpr_drake.model.tracking import Track
 from cdpr_drake.systems.leaf_system import DiscreteLeafSystem
 from cdpr_drake.systems.noise import NoiseBlocks
-from cdpr_drake.systems.plant import compiled_core, packed_pose
+from cdpr_drake.systems.plant import core_function, packed_pose
 
 
 class MobileRobot(DiscreteLeafSystem):
@@ -87,7 +87,7 @@ class TwoTagCamera(DiscreteLeafSystem):
         )
         # Both tags' frames in compiled calls (camera.GeometricCamera's
         # project_tag, with the fixed tag's margin), the noise made ahead.
-        self._core_project = getattr(compiled_core(), "project_tag", None)
+        self._core_project = core_function("project_tag")
         self._X_CP = packed_pose(self._X_PC.inverse())
         self._X_WT2_packed = None if X_WT2 is None else packed_pose(X_WT2)
         self._p_TQ_rows = np.ascontiguousarray(tag_corners_T(self._tag_size))
@@ -151,8 +151,7 @@ class TwoTagCamera(DiscreteLeafSystem):
             uv += (u, v)
         uv = np.array(uv)
         if self._sigma > 0:
-            rng = np.random.default_rng([self._seed, k, tag])
-            uv = uv + rng.normal(0.0, self._sigma, (4, 2)).ravel()
+            uv = uv + self._noise[tag](k)
         return uv
 
     def _draw_noise(self, k: int, tag: int) -> np.ndarray:
@@ -177,28 +176,22 @@ class TwoTagCamera(DiscreteLeafSystem):
         k = int(round(context.get_time() / self._period))
         x = state.get_mutable_discrete_state().get_mutable_vector(self._state)
         v = x.value().copy()
+        uv2 = None
         if self._core_project is not None:
             M_WP = X_WP.GetAsMatrix34().T
             X_WT = packed_pose(self.X_WT_input.Eval(context))
             uv = self._frame_compiled(M_WP, X_WT, k, 0)
-            uv2 = None
             if self._X_WT2_packed is not None:
                 uv2 = self._frame_compiled(M_WP, self._X_WT2_packed, k, 1)
-            for start, found in ((0, uv), (9, uv2)):
-                if found is None:
-                    v[start + 8] = 0.0  # the last corners are held
-                else:
-                    v[start : start + 8], v[start + 8] = found, 1.0
-            x.SetFromVector(v)
-            return
-        uv = self._frame(self.X_CT(X_WP, self.X_WT_input.Eval(context)), 0.0, k, 0)
+        else:
+            X_WT = self.X_WT_input.Eval(context)
+            uv = self._frame(self.X_CT(X_WP, X_WT), 0.0, k, 0)
+            if self._X_WT2 is not None:
+                uv2 = self._frame(self.X_CT(X_WP, self._X_WT2), self._margin2, k, 1)
         if uv is None:
             v[8] = 0.0  # the last corners are held
         else:
             v[0:8], v[8] = uv, 1.0
-        uv2 = None
-        if self._X_WT2 is not None:
-            uv2 = self._frame(self.X_CT(X_WP, self._X_WT2), self._margin2, k, 1)
         if uv2 is None:
             v[17] = 0.0
         else:
